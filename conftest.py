@@ -8,9 +8,11 @@ each notebook reports in its parameters cell.
 import os
 import tempfile
 
+from repro_core.paths import BUILD_ENV, QUICK_ENV
+
 
 def pytest_configure(config):
-    os.environ.setdefault("NLOS_REPRO_QUICK", "1")
-    if "NLOS_REPRO_BUILD_DIR" not in os.environ:
-        os.environ["NLOS_REPRO_BUILD_DIR"] = tempfile.mkdtemp(prefix="nlos-repro-test-build-")
+    os.environ.setdefault(QUICK_ENV, "1")
+    if BUILD_ENV not in os.environ:
+        os.environ[BUILD_ENV] = tempfile.mkdtemp(prefix="nlos-repro-test-build-")
     os.environ.setdefault("MPLBACKEND", "Agg")

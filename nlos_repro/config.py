@@ -17,71 +17,20 @@ Units: metres, radians, nanoseconds (TDOA), seconds.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from .fuzzy import CONSTRUCTIONS as _LOCAL_MODELS
+from repro_core.config import ConfigError, Deviation, FrozenConfig, require_array, require_number
+
 from .model import SPEED_OF_LIGHT
 from .smoothing import validate_coefficients
 
-__all__ = ["SectionV", "Deviation", "ConfigError", "FrozenConfig", "deviations", "PAPER"]
+__all__ = ["SectionV", "LOCAL_MODELS", "deviations", "PAPER", "ConfigError", "Deviation"]
 
+#: Constructions of the local output matrices of the T-S model (9) (see :mod:`nlos_repro.fuzzy`).
+LOCAL_MODELS = ("global_lsq", "cell_lsq", "shifted_jacobian", "jacobian", "linear_lsq")
 
-
-class ConfigError(ValueError):
-    """Invalid configuration value; ``field`` names the offending field."""
-
-    def __init__(self, field, reason):
-        self.field = field
-        super().__init__(f"{field}: {reason}")
-
-
-@dataclass(frozen=True)
-class Deviation:
-    """One value the paper leaves open or gets wrong.
-
-    Attributes
-    ----------
-    field : str
-        Name of the :class:`SectionV` field (or fields) concerned.
-    equation : str
-        Where the paper states (or omits) it.
-    paper : str
-        What the paper says.
-    used : str
-        What this reproduction uses.
-    reason : str
-        Why.
-    """
-
-    field: str
-    equation: str
-    paper: str
-    used: str
-    reason: str
-
-
-class FrozenConfig:
-    """Behaviour shared by the frozen configuration dataclasses of the package.
-
-    On construction (and on :func:`dataclasses.replace`) lists and arrays become tuples, so
-    the object stays hashable and immutable, and ``_check()`` validates every field.
-    """
-
-    def __post_init__(self):
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, list | tuple | np.ndarray):
-                object.__setattr__(self, f.name, _to_tuple(value))
-        self._check()
-
-    def _check(self):
-        raise NotImplementedError(f"{type(self).__name__} must define _check()")
-
-    def to_dict(self) -> dict:
-        """All fields as plain JSON-serialisable values."""
-        return {k: _jsonable(v) for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True)
@@ -387,14 +336,14 @@ def deviations(cfg: SectionV | None = None) -> list[Deviation]:
 
 
 def _validate(cfg: SectionV) -> None:
-    rec = _array(cfg, "receivers", (4, 2))
+    rec = require_array(cfg, "receivers", (4, 2))
     if len({tuple(r) for r in rec.tolist()}) != 4:
         raise ConfigError("receivers", f"receiver positions must be distinct, got {rec.tolist()}")
-    room = _array(cfg, "room", (4,))
+    room = require_array(cfg, "room", (4,))
     if not (room[0] < room[1] and room[2] < room[3]):
         raise ConfigError("room", f"expected (x_min, x_max, y_min, y_max) with min < max, got {room.tolist()}")
-    _positive(cfg, "c")
-    _positive(cfg, "dt")
+    require_number(cfg, "c", minimum=0)
+    require_number(cfg, "dt", minimum=0)
     for name in ("horizon",):
         value = getattr(cfg, name)
         if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1:
@@ -407,17 +356,17 @@ def _validate(cfg: SectionV) -> None:
     if not (np.isfinite(scale) and 0 < scale <= 1):
         raise ConfigError("coefficient_scale", f"must lie in (0, 1], got {scale!r}")
     for name, order in (("a_paper", cfg.d), ("b_paper", cfg.d_f)):
-        coeffs = _array(cfg, name, (order + 1,), hint=f"d+1 = {order + 1} coefficients for order {order}")
+        coeffs = require_array(cfg, name, (order + 1,), hint=f"d+1 = {order + 1} coefficients for order {order}")
         try:
             validate_coefficients(coeffs, name=name)
         except ValueError as exc:
             raise ConfigError(name, str(exc).split(": ", 1)[1]) from None
     for name, length in (("sigma_v", 3), ("sigma_n", 4)):
-        sig = _array(cfg, name, (length,))
+        sig = require_array(cfg, name, (length,))
         if np.any(sig < 0):
             raise ConfigError(name, f"standard deviations must be non-negative, got {sig.tolist()}")
     for name in ("x0", "x0_hat"):
-        pose = _array(cfg, name, (3,))
+        pose = require_array(cfg, name, (3,))
         if not _inside(room, pose[0], pose[1]):
             raise ConfigError(name, f"position ({pose[0]:g}, {pose[1]:g}) lies outside the room {room.tolist()}")
     for name in ("filter_q_bias", "filter_q_pose", "q1", "q2"):
@@ -426,7 +375,7 @@ def _validate(cfg: SectionV) -> None:
             raise ConfigError(name, f"weight must be non-negative and finite, got {value!r}")
     if cfg.filter_q_bias == 0 and cfg.filter_q_pose == 0:
         raise ConfigError("filter_q_pose", "Q of Theorem 1 must not be zero")
-    _positive(cfg, "r")
+    require_number(cfg, "r", minimum=0)
     for name, (lo, hi) in (("x_points", room[:2]), ("y_points", room[2:])):
         pts = np.asarray(getattr(cfg, name), dtype=float)
         if pts.ndim != 1 or pts.size < 1 or not np.all(np.isfinite(pts)):
@@ -441,26 +390,26 @@ def _validate(cfg: SectionV) -> None:
     wrapped = np.sort(np.mod(th, 360.0))
     if np.any(np.diff(wrapped) <= 0) or (th.size > 1 and wrapped[0] + 360.0 - wrapped[-1] <= 0):
         raise ConfigError("theta_points_deg", f"headings must be distinct modulo 360 deg, got {th.tolist()}")
-    if cfg.local_model not in _LOCAL_MODELS:
-        raise ConfigError("local_model", f"must be one of {_LOCAL_MODELS}, got {cfg.local_model!r}")
-    _positive(cfg, "receiver_shift")
-    _positive(cfg, "reference_radius")
-    _positive(cfg, "reference_period")
+    if cfg.local_model not in LOCAL_MODELS:
+        raise ConfigError("local_model", f"must be one of {LOCAL_MODELS}, got {cfg.local_model!r}")
+    require_number(cfg, "receiver_shift", minimum=0)
+    require_number(cfg, "reference_radius", minimum=0)
+    require_number(cfg, "reference_period", minimum=0)
     half = min(room[1] - room[0], room[3] - room[2]) / 2
     if cfg.reference_radius >= half:
         raise ConfigError("reference_radius", f"circle of radius {cfg.reference_radius:g} m leaves the room (half-width {half:g} m)")
     _episodes(cfg, "nlos_episodes", channels=(1, 2, 3, 4))
     _episodes(cfg, "actuator_episodes", channels=(1, 2))
-    _positive(cfg, "nlos_ramp")
-    gains = _array(cfg, "truth_gains", (3,))
+    require_number(cfg, "nlos_ramp", minimum=0)
+    gains = require_array(cfg, "truth_gains", (3,))
     if np.any(gains < 0):
         raise ConfigError("truth_gains", f"gains must be non-negative, got {gains.tolist()}")
     if not isinstance(cfg.pf_particles, int | np.integer) or isinstance(cfg.pf_particles, bool) or cfg.pf_particles < 2:
         raise ConfigError("pf_particles", f"must be an integer >= 2, got {cfg.pf_particles!r}")
     if not (np.isfinite(cfg.pf_resample_threshold) and 0 < cfg.pf_resample_threshold <= 1):
         raise ConfigError("pf_resample_threshold", f"must lie in (0, 1], got {cfg.pf_resample_threshold!r}")
-    _positive(cfg, "bias_process_std")
-    prior = _array(cfg, "prior_pose_std", (3,))
+    require_number(cfg, "bias_process_std", minimum=0)
+    prior = require_array(cfg, "prior_pose_std", (3,))
     if np.any(prior <= 0):
         raise ConfigError("prior_pose_std", f"standard deviations must be positive, got {prior.tolist()}")
     if not isinstance(cfg.seed, int | np.integer) or cfg.seed < 0:
@@ -485,44 +434,8 @@ def _episodes(cfg, name, channels):
         raise ConfigError(name, "an NLOS excess path length cannot be negative")
 
 
-def _array(cfg, name, shape, hint=None):
-    value = getattr(cfg, name)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(name, f"expected numbers of shape {shape}, got {value!r}") from None
-    if arr.shape != shape:
-        extra = f" ({hint})" if hint else ""
-        raise ConfigError(name, f"expected shape {shape}{extra}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(name, f"values must be finite, got {arr.tolist()}")
-    return arr
-
-
-def _positive(cfg, name):
-    value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer) or not (
-        np.isfinite(value) and value > 0
-    ):
-        raise ConfigError(name, f"must be positive and finite, got {value!r}")
-
-
 def _inside(room, x, y):
     return room[0] <= x <= room[1] and room[2] <= y <= room[3]
-
-
-def _to_tuple(value):
-    if isinstance(value, list | tuple | np.ndarray):
-        return tuple(_to_tuple(v) for v in value)
-    return value.item() if isinstance(value, np.generic) else value
-
-
-def _jsonable(value):
-    if isinstance(value, tuple | list):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 #: The configuration as printed in the paper, where it can be represented at all: the

@@ -34,14 +34,11 @@ same sum_i alpha_i c_i, which cancels in the estimation error (18).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .config import LOCAL_MODELS, SectionV
 from .model import input_matrix, output_jacobian, output_map
-
-if TYPE_CHECKING:  # the configuration imports CONSTRUCTIONS from here
-    from .config import SectionV
 
 __all__ = [
     "TSModel",
@@ -54,7 +51,8 @@ __all__ = [
     "CONSTRUCTIONS",
 ]
 
-CONSTRUCTIONS = ("global_lsq", "cell_lsq", "shifted_jacobian", "jacobian", "linear_lsq")
+#: The constructions :func:`build_ts_model` knows (the names are configuration vocabulary).
+CONSTRUCTIONS = LOCAL_MODELS
 
 
 class SingularOperatingPointError(ValueError):

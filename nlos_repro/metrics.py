@@ -18,8 +18,6 @@ __all__ = [
     "average_localization_error",
     "position_rmse",
     "energy_ratio",
-    "MonteCarloSummary",
-    "summarize",
 ]
 
 
@@ -100,44 +98,3 @@ def energy_ratio(errors, disturbances, Q, *, initial_weight=None):
     if np.any(den <= 0):
         raise ValueError("disturbances: zero disturbance energy in some run; the ratio is undefined")
     return num / den
-
-
-@dataclass(frozen=True)
-class MonteCarloSummary:
-    """Mean of a Monte Carlo statistic with its 95 % confidence interval.
-
-    Attributes
-    ----------
-    mean, low, high : float
-        Sample mean and the Student-t 95 % interval of the mean.
-    std : float
-        Sample standard deviation (ddof = 1).
-    n : int
-        Number of runs.
-    """
-
-    mean: float
-    low: float
-    high: float
-    std: float
-    n: int
-
-    def as_dict(self):
-        """Plain dict for results files."""
-        return {"mean": self.mean, "ci95": [self.low, self.high], "std": self.std, "n": self.n}
-
-    def __str__(self):
-        return f"{self.mean:.4g} [{self.low:.4g}, {self.high:.4g}] (n = {self.n})"
-
-
-def summarize(values, *, confidence=0.95) -> MonteCarloSummary:
-    """Mean and Student-t confidence interval of per-run values."""
-    x = np.asarray(values, dtype=float).ravel()
-    if x.size < 2:
-        raise ValueError(f"values: need at least 2 runs for an interval, got {x.size}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("values: contain NaN or infinity (a diverged run?)")
-    mean = float(x.mean())
-    std = float(x.std(ddof=1))
-    half = float(stats.t.ppf(0.5 + confidence / 2, x.size - 1) * std / np.sqrt(x.size))
-    return MonteCarloSummary(mean, mean - half, mean + half, std, int(x.size))

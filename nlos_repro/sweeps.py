@@ -107,7 +107,9 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
     """
     from .fuzzy import build_ts_model
     from .localization import design_filters, run_baselines, run_hinf
-    from .metrics import average_localization_error, summarize
+    from repro_core.stats import t_interval
+
+    from .metrics import average_localization_error
     from .scenario import simulate_localization
 
     cfg = dataclasses.replace(SectionV(), **changes)
@@ -118,9 +120,9 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
     particles = n_particles if "pf_particles" not in changes else cfg.pf_particles
     base = run_baselines(cfg, sc, np.random.default_rng(seed + 1), filters=("EKF", "PF"), kinds=("pose",),
                          n_particles=particles)
-    prop = summarize(average_localization_error(sc.states, hinf))
-    ekf = summarize(average_localization_error(sc.states, base[("EKF", "pose")].states))
-    pf = summarize(average_localization_error(sc.states, base[("PF", "pose")].states))
+    prop = t_interval(average_localization_error(sc.states, hinf))
+    ekf = t_interval(average_localization_error(sc.states, base[("EKF", "pose")].states))
+    pf = t_interval(average_localization_error(sc.states, base[("PF", "pose")].states))
     return {"choice": choice, "label": label, "rho": design.result.rho, "verified": design.result.verification.passed,
             "proposed": prop.as_dict(), "ekf": ekf.as_dict(), "pf": pf.as_dict(), "pf_particles": particles,
             "verdict_0.2874": "reproduced" if prop.low <= 0.2874 <= prop.high else "not reproduced",

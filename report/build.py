@@ -46,9 +46,10 @@ from nbconvert import HTMLExporter
 from nbconvert.preprocessors import TagRemovePreprocessor
 from tqdm import tqdm
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-TEMPLATES = HERE / "templates"
+from repro_core import __version__ as CORE_VERSION
+from repro_core.paths import BUILD_ENV, NOTEBOOKS, QUICK_ENV, REPORT, REPORT_BUILD
+
+TEMPLATES = REPORT / "templates"
 MATHJAX_URL = "mathjax/tex-svg.js"
 # MathJax 3 configuration shared by every page; sets data-mathjax-done on <body> when the
 # first typesetting pass has finished (the browser test waits for it).
@@ -61,8 +62,6 @@ window.MathJax = {
     () => { document.body.setAttribute("data-mathjax-done", "1"); })}
 };
 </script>"""
-BUILD_ENV = "NLOS_REPRO_BUILD_DIR"
-QUICK_ENV = "NLOS_REPRO_QUICK"
 
 
 class NotebookFailed(RuntimeError):
@@ -71,8 +70,8 @@ class NotebookFailed(RuntimeError):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--notebooks-dir", type=Path, default=ROOT / "notebooks")
-    parser.add_argument("--output", type=Path, default=HERE / "build")
+    parser.add_argument("--notebooks-dir", type=Path, default=NOTEBOOKS)
+    parser.add_argument("--output", type=Path, default=REPORT_BUILD)
     parser.add_argument("--quick", action="store_true", help=f"set {QUICK_ENV}=1 (small Monte Carlo counts)")
     parser.add_argument("--timeout", type=int, default=1800, help="seconds allowed per cell")
     args = parser.parse_args(argv)
@@ -277,9 +276,7 @@ def _overall_verdicts(papers, claims):
 
 
 def _write_index(tmp: Path, pages, nav, run_mode: str, anchors):
-    from nlos_repro import __version__
-
-    spec = json.loads((HERE / "targets.json").read_text(encoding="utf-8"))
+    spec = json.loads((REPORT / "targets.json").read_text(encoding="utf-8"))
     results, deviations, claims = [], [], []
     files = [p for sub in ("results", "timings") if (tmp / sub).exists() for p in sorted((tmp / sub).glob("*.json"))]
     for path in files:
@@ -302,7 +299,7 @@ def _write_index(tmp: Path, pages, nav, run_mode: str, anchors):
     html = env.get_template("index.html.j2").render(
         papers=spec["papers"], pages=pages, nav=nav, results=results, targets=targets, claims=claims,
         overall=_overall_verdicts(spec["papers"], claims),
-        deviations=deviations, run_mode=run_mode, version=__version__,
+        deviations=deviations, run_mode=run_mode, version=CORE_VERSION,
         mathjax_local=MATHJAX_URL, mathjax_config=jinja2.utils.markupsafe.Markup(MATHJAX_CONFIG),
     )
     (tmp / "index.html").write_text(html, encoding="utf-8")

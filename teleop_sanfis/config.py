@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 # One record type for every deviation log of the package (the report lists them together).
-from nlos_repro.config import ConfigError, Deviation, FrozenConfig
+from repro_core.config import ConfigError, Deviation, FrozenConfig, require_number, require_pair
 
 __all__ = [
     "TeleopConfig",
@@ -506,9 +506,9 @@ _NONNEGATIVE = (
 
 def _validate(cfg: TeleopConfig) -> None:
     for name in _POSITIVE:
-        _number(cfg, name, minimum=0.0, strict=True)
+        require_number(cfg, name, minimum=0.0, strict=True)
     for name in _NONNEGATIVE:
-        _number(cfg, name, minimum=0.0, strict=False)
+        require_number(cfg, name, minimum=0.0, strict=False)
     if not 0.0 < cfg.drive_load_fraction <= 1.0:
         raise ConfigError("drive_load_fraction", f"must lie in (0, 1], got {cfg.drive_load_fraction!r}")
     if not 0.0 <= cfg.soil_strength_jitter < 1.0:
@@ -534,7 +534,7 @@ def _validate(cfg: TeleopConfig) -> None:
                           f"({cfg.loose_friction!r} > {cfg.firm_friction!r})")
     _patches(cfg)
     _waypoints(cfg)
-    lo, hi = _pair(cfg, "training_hold")
+    lo, hi = require_pair(cfg, "training_hold")
     if not 0.0 < lo <= hi:
         raise ConfigError("training_hold", f"need 0 < min <= max, got {cfg.training_hold!r}")
     if cfg.training_level_max > cfg.master_workspace:
@@ -563,27 +563,6 @@ def _validate(cfg: TeleopConfig) -> None:
             f"RK4 step {cfg.integration_step:g} s is too long for the traction stiffness "
             f"({cfg.traction_stiffness_rate():.4g} 1/s; step x rate = {stiffness:.3g} > 2.5): "
             "increase substeps"))
-
-
-def _number(cfg, name, minimum, strict):
-    value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ConfigError(name, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(name, f"must be finite, got {value!r}")
-    if (strict and not value > minimum) or (not strict and value < minimum):
-        raise ConfigError(name, f"must be {'positive' if strict else 'non-negative'}, got {value!r}")
-
-
-def _pair(cfg, name):
-    value = getattr(cfg, name)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(name, f"expected two numbers, got {value!r}") from None
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(name, f"expected two finite numbers, got {value!r}")
-    return float(arr[0]), float(arr[1])
 
 
 def _patches(cfg):

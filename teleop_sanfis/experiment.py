@@ -39,12 +39,12 @@ Reported quantities (the paper's Tables 1-4)
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.stats
+
+from repro_core.stats import t_interval
 
 from . import dynamics, passivity, quadrature
 from .anfis import ANFIS
@@ -769,7 +769,8 @@ def monte_carlo(cfg: TeleopConfig, n_seeds: int, methods=("baseline", "ANFIS", "
 
 
 def confidence_interval(values, level=0.95):
-    """Mean and Student-t interval of the finite entries of ``values``.
+    """Mean and Student-t interval of the finite entries of ``values``
+    (:func:`repro_core.stats.t_interval` with missing values dropped).
 
     Returns
     -------
@@ -777,18 +778,7 @@ def confidence_interval(values, level=0.95):
         ``mean``, ``low``, ``high``, ``std``, ``n`` (finite values used), ``n_missing``;
         ``low``/``high`` are None when fewer than two finite values exist.
     """
-    values = np.asarray(values, dtype=float).ravel()
-    finite = values[np.isfinite(values)]
-    n = int(finite.size)
-    out = {"n": n, "n_missing": int(values.size - n)}
-    if n == 0:
-        return {**out, "mean": None, "low": None, "high": None, "std": None}
-    mean = float(finite.mean())
-    if n < 2:
-        return {**out, "mean": mean, "low": None, "high": None, "std": None}
-    std = float(finite.std(ddof=1))
-    half = float(scipy.stats.t.ppf(0.5 + level / 2.0, n - 1)) * std / math.sqrt(n)
-    return {**out, "mean": mean, "low": mean - half, "high": mean + half, "std": std}
+    return t_interval(values, confidence=level, missing="drop").as_bounds()
 
 
 def table1(mc: MonteCarloResult):

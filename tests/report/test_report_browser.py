@@ -20,7 +20,8 @@ from urllib.parse import unquote, urlparse
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from repro_core.paths import ROOT, BUILD_ENV, QUICK_ENV
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
         "--disable-component-update", "--disable-sync"]
@@ -34,8 +35,8 @@ playwright = pytest.importorskip("playwright.sync_api", reason="Python package '
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory):
     out = tmp_path_factory.mktemp("browser") / "build"
-    env = {**os.environ, "NLOS_REPRO_QUICK": "1"}
-    env.pop("NLOS_REPRO_BUILD_DIR", None)
+    env = {**os.environ, QUICK_ENV: "1"}
+    env.pop(BUILD_ENV, None)
     proc = subprocess.run([sys.executable, str(ROOT / "report" / "build.py"), "--quick", "--output", str(out)],
                           capture_output=True, text=True, env=env, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -7,22 +7,23 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-ROOT = Path(__file__).resolve().parents[1]
+from repro_core.paths import ROOT, BUILD_ENV, QUICK_ENV
+
 # Notebooks whose results are compared across two runs (cheap ones; each runs twice here).
 CHECKED = ["01_model.ipynb", "04_teleop_sanfis.ipynb"]
 
 
 def _run(path: Path, build_dir: Path):
-    old = os.environ.get("NLOS_REPRO_BUILD_DIR")
-    os.environ["NLOS_REPRO_BUILD_DIR"] = str(build_dir)
+    old = os.environ.get(BUILD_ENV)
+    os.environ[BUILD_ENV] = str(build_dir)
     try:
         nb = nbformat.read(path, as_version=4)
         NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
     finally:
         if old is None:
-            os.environ.pop("NLOS_REPRO_BUILD_DIR")
+            os.environ.pop(BUILD_ENV)
         else:
-            os.environ["NLOS_REPRO_BUILD_DIR"] = old
+            os.environ[BUILD_ENV] = old
     return {p.name: p.read_bytes() for p in sorted((build_dir / "results").glob("*.json"))}
 
 

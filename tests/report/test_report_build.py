@@ -11,7 +11,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from repro_core.paths import ROOT, BUILD_ENV, QUICK_ENV
+
 BUILD = ROOT / "report" / "build.py"
 
 
@@ -25,8 +26,8 @@ def _notebook(path: Path, cells, reproduces=()):
 
 
 def _run_build(nb_dir, out):
-    env = {**os.environ, "NLOS_REPRO_QUICK": "1"}
-    env.pop("NLOS_REPRO_BUILD_DIR", None)
+    env = {**os.environ, QUICK_ENV: "1"}
+    env.pop(BUILD_ENV, None)
     return subprocess.run([sys.executable, str(BUILD), "--notebooks-dir", str(nb_dir), "--output", str(out)],
                           capture_output=True, text=True, env=env, timeout=300)
 

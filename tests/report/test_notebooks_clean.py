@@ -6,7 +6,9 @@ from pathlib import Path
 import nbformat
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from repro_core.paths import ROOT
+
+
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
 TARGETS = {t["id"] for t in json.loads((ROOT / "report" / "targets.json").read_text())["targets"]}
 

@@ -309,7 +309,7 @@ def test_run_seed_is_deterministic():
 
 
 def test_monte_carlo_tables_and_payload(tmp_path):
-    from nlos_repro.results import read_results, write_results
+    from teleop_sanfis.results import read_results, write_results
 
     cfg = _short_config()
     mc = experiment.monte_carlo(cfg, 2, ("baseline", "ANFIS", "SANFIS"))

@@ -1,4 +1,4 @@
-"""Metrics (62), (19)/(20) and Monte Carlo summaries."""
+"""Metrics (62) and (19)/(20)."""
 
 import numpy as np
 import pytest
@@ -22,16 +22,3 @@ def test_energy_ratio():
     np.testing.assert_allclose(metrics.energy_ratio(e, w, np.eye(2), initial_weight=np.eye(2)), [6 / 16] * 2)
     with pytest.raises(ValueError, match="Q"):
         metrics.energy_ratio(e, w, np.eye(3))
-
-
-def test_summary_interval_covers_mean():
-    rng = np.random.default_rng(0)
-    hits = 0
-    for _ in range(200):
-        s = metrics.summarize(rng.normal(1.0, 2.0, size=30))
-        hits += s.low <= 1.0 <= s.high
-    assert 0.9 <= hits / 200 <= 0.99
-    with pytest.raises(ValueError, match="NaN"):
-        metrics.summarize([1.0, np.nan, 2.0])
-    with pytest.raises(ValueError, match="at least 2"):
-        metrics.summarize([1.0])

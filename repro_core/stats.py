@@ -1,0 +1,136 @@
+"""Monte Carlo statistics: means with Student-t and bootstrap intervals.
+
+One interval type, :class:`MeanInterval`, for every per-run statistic of both papers.
+Values that a run could not produce (a convergence time that never came, stored as NaN or
+infinity) are counted as missing when ``missing="drop"``, and refused otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats as _stats
+
+__all__ = ["MeanInterval", "t_interval", "paired_difference", "bootstrap_interval"]
+
+
+@dataclass(frozen=True)
+class MeanInterval:
+    """Mean of a Monte Carlo statistic with its confidence interval.
+
+    Attributes
+    ----------
+    mean : float or None
+        Sample mean of the finite values (None if there are none).
+    low, high : float or None
+        Bounds of the interval of the mean (None with fewer than two finite values).
+    std : float or None
+        Sample standard deviation (ddof = 1; None with fewer than two values).
+    n : int
+        Number of finite values used.
+    n_missing : int
+        Number of values dropped as missing (NaN or infinite).
+    confidence : float
+        Coverage of the interval.
+    """
+
+    mean: float | None
+    low: float | None
+    high: float | None
+    std: float | None
+    n: int
+    n_missing: int = 0
+    confidence: float = 0.95
+
+    def as_dict(self) -> dict:
+        """``{"mean", "ci95", "std", "n"}`` (the layout of the H-infinity results files)."""
+        ci = None if self.low is None else [self.low, self.high]
+        return {"mean": self.mean, "ci95": ci, "std": self.std, "n": self.n}
+
+    def as_bounds(self) -> dict:
+        """``{"mean", "low", "high", "std", "n", "n_missing"}`` (the teleoperation layout)."""
+        return {"n": self.n, "n_missing": self.n_missing, "mean": self.mean, "low": self.low,
+                "high": self.high, "std": self.std}
+
+    @property
+    def ci(self) -> tuple[float, float] | None:
+        """``(low, high)`` or None."""
+        return None if self.low is None else (self.low, self.high)
+
+    def __str__(self):
+        if self.mean is None:
+            return f"n/a (n = {self.n})"
+        if self.low is None:
+            return f"{self.mean:.4g} (n = {self.n})"
+        return f"{self.mean:.4g} [{self.low:.4g}, {self.high:.4g}] (n = {self.n})"
+
+
+def t_interval(values, *, confidence=0.95, missing="raise") -> MeanInterval:
+    """Mean and Student-t confidence interval of per-run values.
+
+    Parameters
+    ----------
+    values : array_like
+        One value per run (flattened).
+    confidence : float
+        Coverage in (0, 1).
+    missing : {"raise", "drop"}
+        ``"raise"``: NaN or infinity is an error (a diverged run) and at least two values are
+        needed. ``"drop"``: non-finite values are counted in ``n_missing``; with fewer than
+        two finite values the bounds (and with none the mean) are None.
+
+    Returns
+    -------
+    MeanInterval
+    """
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence: must lie in (0, 1), got {confidence!r}")
+    if missing not in ("raise", "drop"):
+        raise ValueError(f"missing: must be 'raise' or 'drop', got {missing!r}")
+    x = np.asarray(values, dtype=float).ravel()
+    finite = x[np.isfinite(x)]
+    if missing == "raise":
+        if finite.size != x.size:
+            raise ValueError("values: contain NaN or infinity (a diverged run?)")
+        if x.size < 2:
+            raise ValueError(f"values: need at least 2 runs for an interval, got {x.size}")
+    n = int(finite.size)
+    n_missing = int(x.size - n)
+    if n == 0:
+        return MeanInterval(None, None, None, None, 0, n_missing, confidence)
+    mean = float(finite.mean())
+    if n < 2:
+        return MeanInterval(mean, None, None, None, n, n_missing, confidence)
+    std = float(finite.std(ddof=1))
+    half = float(_stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
+    return MeanInterval(mean, mean - half, mean + half, std, n, n_missing, confidence)
+
+
+def paired_difference(a, b, *, confidence=0.95, missing="raise") -> MeanInterval:
+    """t-interval of the per-run difference ``a - b`` (same runs, same random draws)."""
+    a = np.asarray(a, dtype=float).ravel()
+    b = np.asarray(b, dtype=float).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"a, b: paired values need equal lengths, got {a.size} and {b.size}")
+    return t_interval(a - b, confidence=confidence, missing=missing)
+
+
+def bootstrap_interval(values, rng: np.random.Generator, *, statistic=np.mean, confidence=0.95,
+                       n_resamples=2000) -> MeanInterval:
+    """Percentile-BCa bootstrap interval of ``statistic`` (scipy.stats.bootstrap).
+
+    For statistics whose sampling distribution is skewed (ratios, maxima) or where the
+    t-interval's normality is doubtful. ``rng`` is a seeded generator, so the interval is
+    reproducible.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    x = np.asarray(values, dtype=float).ravel()
+    if x.size < 2 or not np.all(np.isfinite(x)):
+        raise ValueError(f"values: need at least 2 finite values, got {x.size} ({np.sum(~np.isfinite(x))} non-finite)")
+    res = _stats.bootstrap((x,), statistic, confidence_level=confidence, n_resamples=n_resamples,
+                           method="BCa", rng=rng, vectorized=True)
+    low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return MeanInterval(float(statistic(x)), low, high, float(x.std(ddof=1)), int(x.size), 0, confidence)
