@@ -18,6 +18,8 @@ __all__ = [
     "average_localization_error",
     "position_rmse",
     "energy_ratio",
+    "crossing_mask",
+    "masked_run_means",
 ]
 
 
@@ -98,3 +100,43 @@ def energy_ratio(errors, disturbances, Q, *, initial_weight=None):
     if np.any(den <= 0):
         raise ValueError("disturbances: zero disturbance energy in some run; the ratio is undefined")
     return num / den
+
+
+def crossing_mask(states, window):
+    """Steps within ``window`` steps of an axis crossing of the true position (Fig. 9's "crossing quadrants").
+
+    Parameters
+    ----------
+    states : array_like, shape (R, T+1, 3)
+        True poses.
+    window : int
+        Half-width of the neighbourhood of a sign change of x or y, in steps.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (R, T+1)
+        False at t = 0 (which (62) does not average).
+    """
+    X = np.asarray(states, dtype=float)
+    if X.ndim != 3 or X.shape[-1] != 3:
+        raise ValueError(f"states: expected shape (R, T+1, 3), got {X.shape}")
+    if int(window) != window or window < 0:
+        raise ValueError(f"window: expected a non-negative integer number of steps, got {window!r}")
+    mask = np.zeros(X.shape[:2], dtype=bool)
+    for axis in (0, 1):
+        flips = np.diff(np.sign(X[..., axis]), axis=1) != 0
+        for shift in range(-int(window), int(window) + 1):
+            mask[:, 1:] |= np.roll(flips, shift, axis=1)
+    mask[:, 0] = False
+    return mask
+
+
+def masked_run_means(errors, mask):
+    """Per-run mean of ``errors`` over the steps where ``mask`` holds (NaN for a run without such steps)."""
+    E = np.asarray(errors, dtype=float)
+    M = np.asarray(mask, dtype=bool)
+    if E.shape != M.shape:
+        raise ValueError(f"errors, mask: shapes differ, {E.shape} and {M.shape}")
+    counts = M.sum(axis=1)
+    with np.errstate(invalid="ignore"):
+        return np.where(counts > 0, (E * M).sum(axis=1) / np.maximum(counts, 1), np.nan)

@@ -41,6 +41,7 @@ __all__ = [
     "Claim",
     "judge_value",
     "judge_effect",
+    "judge_threshold",
     "untestable",
     "not_reproducible_as_stated",
     "check_row",
@@ -315,6 +316,42 @@ def judge_effect(paper: PaperClaim, readings, *, direction=+1) -> Verdict:
         "no difference resolved"
     return Verdict("not reproduced", f"{kind} under all {len(readings)} readings tried; closest: {closest.label} "
                    f"({_fmt(closest)})", closest)
+
+
+def judge_threshold(paper: PaperClaim, readings, threshold: float, *, below=True, criterion="") -> Verdict:
+    """Verdict on a claim tested by a criterion of ours: the value must lie below (or above) ``threshold``.
+
+    For qualitative claims ("converge in a short transient", "within 15 s") whose test needs a
+    number the paper does not give; ``criterion`` says what the threshold means. A reading with
+    an interval passes when the whole interval is on the required side.
+
+    Returns
+    -------
+    Verdict
+        ``reproduced`` if the headline reading passes; ``partly reproduced`` if another does;
+        otherwise ``not reproduced`` naming the reading nearest the threshold.
+    """
+    readings = _check_readings(readings)
+    sign = 1.0 if below else -1.0
+
+    def margin(r):  # positive when the reading passes
+        if r.value is None:
+            return -math.inf
+        worst = max(r.ci, key=lambda x: sign * x) if r.ci is not None else r.value
+        return sign * (threshold - worst)
+
+    side = "below" if below else "above"
+    words = f" ({criterion})" if criterion else ""
+    passing = [r for r in readings if margin(r) > 0]
+    if readings[0] in passing:
+        return Verdict("reproduced", f"{readings[0].label}: {_fmt(readings[0])} lies {side} {threshold:g}{words}", readings[0])
+    if passing:
+        best = max(passing, key=margin)
+        return Verdict("partly reproduced", f"only under another reading: {best.label} ({_fmt(best)}) lies {side} "
+                       f"{threshold:g}{words}; headline {readings[0].label} gives {_fmt(readings[0])}", best)
+    closest = max(readings, key=margin)
+    return Verdict("not reproduced", f"no reading of {len(readings)} lies {side} {threshold:g}{words}; closest: "
+                   f"{closest.label} ({_fmt(closest)})", closest)
 
 
 def untestable(reason: str, readings=(), *, evidence: str = "") -> Verdict:

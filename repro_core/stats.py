@@ -117,20 +117,39 @@ def paired_difference(a, b, *, confidence=0.95, missing="raise") -> MeanInterval
     return t_interval(a - b, confidence=confidence, missing=missing)
 
 
-def bootstrap_interval(values, rng: np.random.Generator, *, statistic=np.mean, confidence=0.95,
-                       n_resamples=2000) -> MeanInterval:
-    """Percentile-BCa bootstrap interval of ``statistic`` (scipy.stats.bootstrap).
+def bootstrap_interval(samples, rng: np.random.Generator, *, statistic=np.mean, confidence=0.95,
+                       n_resamples=2000, paired=False) -> MeanInterval:
+    """BCa bootstrap interval of ``statistic`` (:func:`scipy.stats.bootstrap`).
 
     For statistics whose sampling distribution is skewed (ratios, maxima) or where the
     t-interval's normality is doubtful. ``rng`` is a seeded generator, so the interval is
     reproducible.
+
+    Parameters
+    ----------
+    samples : array_like or tuple of array_like
+        One sample (per-run values), or several for a statistic of several samples
+        (e.g. ``lambda a, b, axis=-1: 1 - a.mean(axis) / b.mean(axis)``).
+    paired : bool
+        Resample the runs of several samples together (same runs, same random draws).
+
+    Returns
+    -------
+    MeanInterval
+        ``mean`` holds the statistic of the data (not necessarily a mean); ``std`` is None.
     """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
-    x = np.asarray(values, dtype=float).ravel()
-    if x.size < 2 or not np.all(np.isfinite(x)):
-        raise ValueError(f"values: need at least 2 finite values, got {x.size} ({np.sum(~np.isfinite(x))} non-finite)")
-    res = _stats.bootstrap((x,), statistic, confidence_level=confidence, n_resamples=n_resamples,
-                           method="BCa", rng=rng, vectorized=True)
+    data = tuple(np.asarray(x, dtype=float).ravel() for x in samples) if isinstance(samples, tuple) \
+        else (np.asarray(samples, dtype=float).ravel(),)
+    for x in data:
+        if x.size < 2 or not np.all(np.isfinite(x)):
+            raise ValueError(f"samples: need at least 2 finite values each, got {x.size} "
+                             f"({int(np.sum(~np.isfinite(x)))} non-finite)")
+    if paired and len({x.size for x in data}) != 1:
+        raise ValueError(f"samples: paired samples need equal lengths, got {[x.size for x in data]}")
+    res = _stats.bootstrap(data, statistic, confidence_level=confidence, n_resamples=n_resamples,
+                           method="BCa", rng=rng, paired=paired, vectorized=True)
     low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    return MeanInterval(float(statistic(x)), low, high, float(x.std(ddof=1)), int(x.size), 0, confidence)
+    value = float(statistic(*data)) if len(data) > 1 else float(statistic(data[0]))
+    return MeanInterval(value, low, high, None, int(data[0].size), 0, confidence)

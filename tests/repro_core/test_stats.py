@@ -48,3 +48,12 @@ def test_bootstrap_is_reproducible_and_close_to_t_for_normal_data():
     assert a.low == pytest.approx(t.low, abs=0.05) and a.high == pytest.approx(t.high, abs=0.05)
     with pytest.raises(TypeError, match="Generator"):
         bootstrap_interval(x, 5)
+
+
+def test_paired_bootstrap_of_a_ratio_of_means():
+    rng = np.random.default_rng(3)
+    b = rng.uniform(2.0, 4.0, size=60)
+    a = 0.1 * b + rng.normal(0, 0.01, size=60)
+    reduction = bootstrap_interval((a, b), np.random.default_rng(0), paired=True,
+                                   statistic=lambda x, y, axis=-1: 1 - x.mean(axis) / y.mean(axis))
+    assert reduction.low < 0.9 < reduction.high and reduction.high - reduction.low < 0.01

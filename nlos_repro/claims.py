@@ -1,0 +1,196 @@
+"""Verdicts on the H-infinity paper's claims, assembled from what the notebooks measured.
+
+Each function takes the measured quantities of one notebook step, builds the readings tried
+(:class:`repro_core.claims.Reading`, headline reading first), applies a verdict rule of
+:mod:`repro_core.claims` to the paper's claim from :mod:`nlos_repro.paper`, and returns
+:class:`repro_core.claims.Claim` records; ``claim.to_row()`` is the row of the report's claims
+table. Criteria for qualitative claims come from :data:`nlos_repro.paper.CRITERIA`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from repro_core.claims import (Claim, Reading, judge_effect, judge_threshold, judge_value,
+                               not_reproducible_as_stated)
+from repro_core.stats import bootstrap_interval, paired_difference
+
+from .paper import CRITERIA, claim
+
+__all__ = [
+    "average_error_claims",
+    "crossing_claim",
+    "theorem1_claim",
+    "theorem2_claim",
+    "eq61_claim",
+    "bias_transient_claim",
+    "fig7_claim",
+    "remark1_claim",
+]
+
+_PROPOSED = "H-inf smoothing (predicted)"
+
+
+def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep=(), pcrlb=None,
+                         page="02_localization_filter", cell_tag="claims"):
+    """The three claims about (62): 0.2874 for filter (15), 3.0207 for the PF, "about 90 % lower".
+
+    Parameters
+    ----------
+    summaries : dict
+        ``{filter label: MeanInterval}`` of the per-run average error (62) (labels as in
+        :func:`nlos_repro.localization.pose_errors`, e.g. ``"PF pose (predicted)"``).
+    per_run : dict
+        ``{filter label: (R,) array}`` of the same per-run values (paired across filters).
+    rng : numpy.random.Generator
+        For the bootstrap interval of the reduction 1 - (62)_proposed / (62)_PF.
+    alternatives : dict, optional
+        ``{reading label: {filter label: value}}`` from other readings of the set-up (e.g. the
+        heading noise read as 1 rad).
+    pf_sweep : sequence of dict
+        Rows ``{"particles", "roughening", "filtered", "predicted"}`` of the PF settings sweep.
+    pcrlb : dict, optional
+        Time-averaged PCRLB rows (position RMSE), quoted as context in the reasons.
+
+    Returns
+    -------
+    list of Claim
+    """
+    alternatives = alternatives or {}
+    rel = CRITERIA["avgerr_rel_tol"][0]
+    hinf = [k for k in summaries if k.startswith("H-inf")]
+    readings = [_reading(_PROPOSED, summaries[_PROPOSED], "filter (15) with the smoothing model: a one-step predictor")]
+    readings += [_reading(k, summaries[k]) for k in hinf if k != _PROPOSED]
+    readings += [Reading(f"{k}, {alt}", v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("H-inf")]
+    context = "" if pcrlb is None else (f"; context: the predicted PCRLB on the position RMSE is "
+                                         f"{pcrlb['PCRLB pose model, predicted']:.3f} m (an RMSE, not a mean error)")
+    proposed = _claim("avgerr_proposed", readings, judge_value(claim("avgerr_proposed"), readings, rel_tol=rel),
+                      page, cell_tag, context)
+
+    pf_labels = [k for k in summaries if k.startswith(("PF ", "PF/FIR "))]
+    head = "PF pose (filtered)"
+    pf_read = [_reading(head, summaries[head], "regularized PF, pose model, filtered estimate")]
+    pf_read += [_reading(k, summaries[k]) for k in pf_labels if k != head]
+    pf_read += [Reading(f"PF pose ({est}), {r['particles']} particles, roughening {'on' if r['roughening'] else 'off'}",
+                        r[est]) for r in pf_sweep for est in ("filtered", "predicted")]
+    pf_read += [Reading(f"{k}, {alt}", v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("PF")]
+    pf = _claim("avgerr_pf", pf_read, judge_value(claim("avgerr_pf"), pf_read, rel_tol=rel), page, cell_tag)
+
+    def reduction(a, b, axis=-1):
+        return 1.0 - np.mean(a, axis=axis) / np.mean(b, axis=axis)
+
+    pairs = [(_PROPOSED, "PF pose (predicted)", "predictor against predictor (like with like)")]
+    pairs += [(_PROPOSED, "PF pose (filtered)", "the predictor (15) against the PF's filtered estimate")]
+    pairs += [(k, "PF pose (predicted)", "predictor against predictor") for k in hinf if k != _PROPOSED]
+    red = []
+    for a, b, note in pairs:
+        iv = bootstrap_interval((per_run[a], per_run[b]), rng, statistic=reduction, paired=True)
+        red.append(Reading(f"{a} vs {b}", iv.mean, iv.ci, f"{note}; paired BCa bootstrap over runs"))
+    verdict = judge_value(claim("avgerr_reduction"), red, abs_tol=CRITERIA["reduction_abs_tol"][0])
+    reduction_claim = Claim(claim("avgerr_reduction"), verdict, tuple(red), f"{100 * red[0].value:.0f}%", page, cell_tag)
+    return [proposed, pf, reduction_claim]
+
+
+def crossing_claim(errors, states, *, page="02_localization_filter", cell_tag="quadrants"):
+    """Fig. 9: the proposed filter is better than the PF when the robot crosses quadrants.
+
+    ``errors`` is ``{filter label: (R, T+1) position errors}``; the effect of a reading is the
+    per-run mean error of the PF minus that of filter (15) within the crossing window
+    (positive: the proposed filter is better), with a paired t-interval over runs.
+    """
+    from .metrics import crossing_mask, masked_run_means
+
+    mask = crossing_mask(states, CRITERIA["crossing_window_steps"][0])
+    near = {k: masked_run_means(v, mask) for k, v in errors.items()}
+    pooled = {k: float(np.asarray(v)[mask].mean()) for k, v in errors.items()}
+    readings = []
+    for other, note in (("PF pose (filtered)", "against the PF's filtered estimate"),
+                        ("PF pose (predicted)", "predictor against predictor")):
+        d = paired_difference(near[other], near[_PROPOSED], missing="drop")
+        readings.append(Reading(f"{other} minus {_PROPOSED}", d.mean, d.ci, note))
+    ours = (f"near crossings: proposed {pooled[_PROPOSED]:.3f} m, PF filtered {pooled['PF pose (filtered)']:.3f} m, "
+            f"PF predicted {pooled['PF pose (predicted)']:.3f} m")
+    return Claim(claim("quadrant_crossing"), judge_effect(claim("quadrant_crossing"), readings), tuple(readings),
+                 ours, page, cell_tag)
+
+
+def theorem1_claim(as_stated, rho, *, blocking_mode="", variant_label="coefficients x 0.95, Q = diag(0.01 I, I)",
+                   page="02_localization_filter", cell_tag="claims"):
+    """Theorem 1 for the Section V example: infeasible as stated (an unobservable mode on the unit circle)."""
+    variant = Reading(variant_label, rho, None, "verified on all 729 pairs")
+    if not as_stated.startswith("infeasible"):
+        raise ValueError(f"as_stated: expected the as-stated design to be infeasible, got {as_stated!r}; "
+                         "re-derive this verdict")
+    verdict = not_reproducible_as_stated(
+        "sum a_i = 1 leaves an unobservable eigenvalue 1 weighted by Q, so LMI (22) has no solution",
+        evidence=blocking_mode or "PBH test of (A_bar, C_bar_j) at z = 1 (notebook 2)", variant=variant)
+    return Claim(claim("theorem1"), verdict, (Reading("as printed (sum a_i = 1)", None, None, as_stated), variant),
+                 f"as stated: infeasible; scaled 0.95: rho* = {rho:.4g}", page, cell_tag)
+
+
+def theorem2_claim(rho, *, as_stated_note, page="03_tracking_control", cell_tag="claims"):
+    """Theorem 2's rho* = 0.8: no finite Step 1 solution as printed; our well-posed variant's rho*."""
+    variant = Reading("robot-frame tracking error variant (notebook 3)", rho, None, "(43) verified on every block")
+    verdict = not_reproducible_as_stated(
+        "for a fixed heading the lateral direction and the bias states are uncontrollable, so (46) with Q1 > 0 fails",
+        evidence=as_stated_note, variant=variant)
+    return Claim(claim("theorem2_rho"), verdict, (Reading("as printed", None, None, as_stated_note), variant),
+                 f"as stated: no finite Step 1 solution; variant rho* = {rho:.4g}", page, cell_tag)
+
+
+def eq61_claim(ratios, *, page="03_tracking_control", cell_tag="claims"):
+    """(61) about 0.7, over every reading of the ratio (printed, corrected, without the initial term,
+    over v_bar only); ``ratios`` is ``{reading label: MeanInterval}``, the corrected form first."""
+    readings = [_reading(k, v) for k, v in ratios.items()]
+    verdict = judge_value(claim("eq61"), readings, rel_tol=CRITERIA["eq61_rel_tol"][0])
+    labels = list(ratios)
+    ours = f"printed form {ratios[labels[1]].mean:.3g}, corrected {ratios[labels[0]].mean:.3g}"
+    return Claim(claim("eq61"), verdict, tuple(readings), ours, page, cell_tag)
+
+
+def bias_transient_claim(bias_errors, *, page="03_tracking_control", cell_tag="bias_transient"):
+    """Fig. 3: the bias estimates converge in a short transient.
+
+    ``bias_errors`` is ``{"f": (rms error, rms bias), "s": (...)}`` after the transient. The
+    headline reading is the worse of the two ratios; the claim holds if it is below the
+    criterion of :data:`nlos_repro.paper.CRITERIA`.
+    """
+    threshold, words = CRITERIA["bias_transient"]
+    ratios = {k: e / b for k, (e, b) in bias_errors.items()}
+    worst = max(ratios, key=ratios.get)
+    readings = [Reading(f"worse of f and s ({worst})", ratios[worst], None, "both biases must converge")]
+    readings += [Reading(f"{k} alone", v) for k, v in ratios.items()]
+    verdict = judge_threshold(claim("bias_transient"), readings, threshold, criterion=words)
+    ours = "RMS error / RMS bias after 50 s: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items())
+    return Claim(claim("bias_transient"), verdict, tuple(readings), ours, page, cell_tag)
+
+
+def fig7_claim(difference, clean_difference, *, page="03_tracking_control", cell_tag="claims"):
+    """Fig. 7: tracking is worse without the smoothing models (paired RMSE difference, without - with)."""
+    readings = [_reading("same noise draws, paired over runs", difference),
+                Reading("no noise, biases only (one run)", clean_difference, None)]
+    verdict = judge_effect(claim("fig7_smoothing"), readings)
+    return Claim(claim("fig7_smoothing"), verdict, tuple(readings),
+                 f"RMSE difference (without - with) {difference.mean:.3g} m", page, cell_tag)
+
+
+def remark1_claim(fits, *, page="06_sensitivity", cell_tag="remark1"):
+    """Remark 1: design time proportional to xi^6 J; ``fits`` is ``{design label: {"exponent": p}}``."""
+    readings = [Reading(k, v["exponent"], None, "fitted exponent of design time against xi^6 J") for k, v in fits.items()]
+    verdict = judge_value(claim("remark1"), readings, abs_tol=CRITERIA["remark1_abs_tol"][0])
+    ours = ", ".join(f"p = {r.value:.2f} ({r.label})" for r in readings)
+    return Claim(claim("remark1"), verdict, tuple(readings), ours, page, cell_tag)
+
+
+# ----------------------------------------------------------------------------- private
+
+
+def _reading(label, summary, note=""):
+    return Reading(label, summary.mean, summary.ci, note)
+
+
+def _claim(key, readings, verdict, page, cell_tag, context=""):
+    head = readings[0]
+    if context:
+        verdict = type(verdict)(verdict.category, verdict.reason + context, verdict.closest, verdict.evidence)
+    return Claim(claim(key), verdict, tuple(readings), f"{head.value:.3f}", page, cell_tag)
