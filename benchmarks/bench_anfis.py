@@ -27,8 +27,9 @@ import time
 
 import numpy as np
 
-from teleop_sanfis.anfis import ANFIS, mackey_glass_benchmark_data
+from teleop_sanfis.anfis import ANFIS
 from teleop_sanfis.validation import jang_benchmarks as jang_benchmarks_runs
+from teleop_sanfis.validation import mackey_glass_benchmark_data
 
 
 def measure_throughput(epochs, repeats, with_validation):

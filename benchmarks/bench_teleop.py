@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from teleop_sanfis import dynamics, experiment
+from teleop_sanfis import controller, dynamics, montecarlo, training
 from teleop_sanfis.anfis import ANFIS
 from teleop_sanfis.config import TeleopConfig
 
@@ -47,11 +47,11 @@ def seed_zero_data(cfg):
     rng_terrain, rng_command, rng_train_noise, _, _ = root.spawn(5)
     terrain = dynamics.random_terrain(cfg, rng_terrain)
     n_train = int(round(cfg.training_horizon / cfg.control_period))
-    run = experiment.simulate(cfg, terrain, dynamics.random_command(cfg, rng_command),
-                              experiment.TeleopController(cfg),
-                              experiment.draw_noise(cfg, n_train, rng_train_noise),
+    run = controller.simulate(cfg, terrain, dynamics.random_command(cfg, rng_command),
+                              controller.TeleopController(cfg),
+                              controller.draw_noise(cfg, n_train, rng_train_noise),
                               horizon=cfg.training_horizon)
-    return terrain, experiment.training_data(run, cfg)
+    return terrain, training.training_data(run, cfg)
 
 
 def main():
@@ -82,14 +82,14 @@ def main():
                   f"{seconds:.2f} s per training)")
 
     n_test = int(round(cfg.test_horizon / cfg.control_period))
-    noise = experiment.draw_noise(cfg, n_test, np.random.default_rng(0))
+    noise = controller.draw_noise(cfg, n_test, np.random.default_rng(0))
     command = dynamics.WaypointCommand(cfg.test_waypoints)
     print(f"\nclosed-loop test run: {cfg.test_horizon:g} s simulated, {n_test} control periods of "
           f"{1e3 * cfg.control_period:g} ms, {cfg.substeps} RK4 steps each:")
     for label, compensator in (("uncompensated", None),
-                               ("with the ANFIS compensator", experiment.FuzzyCompensator(trained, cfg.torque_limit))):
-        controller = experiment.TeleopController(cfg, "simpson13", compensator)
-        seconds, _ = best_of(args.repeats, lambda: experiment.simulate(cfg, terrain, command, controller, noise))
+                               ("with the ANFIS compensator", controller.FuzzyCompensator(trained, cfg.torque_limit))):
+        loop = controller.TeleopController(cfg, "simpson13", compensator)
+        seconds, _ = best_of(args.repeats, lambda: controller.simulate(cfg, terrain, command, loop, noise))
         print(f"  {label}: {seconds:.2f} s wall, real-time factor {cfg.test_horizon / seconds:.0f}x, "
               f"{1e6 * seconds / n_test:.0f} us per control period")
     plant = dynamics.TeleopPlant(cfg, terrain, command)
@@ -98,12 +98,12 @@ def main():
     x[8] = 0.5
     u = dynamics.pack_inputs([0.1, 0.1], [1.0, 1.0])
     calls = 20000
-    seconds, _ = best_of(args.repeats, lambda: [plant._rhs(1.0, x, u) for _ in range(calls)])
+    seconds, _ = best_of(args.repeats, lambda: [plant.rhs(1.0, x, u) for _ in range(calls)])
     print(f"  plant right-hand side: {1e6 * seconds / calls:.1f} us per call")
 
     if not args.no_seed:
-        seconds, _ = best_of(1, lambda: experiment.run_seed(cfg, 0, tuple(experiment.METHODS)))
-        print(f"\none Monte Carlo seed ({len(experiment.METHODS)} methods, {cfg.epochs} epochs): "
+        seconds, _ = best_of(1, lambda: montecarlo.run_seed(cfg, 0, tuple(controller.METHODS)))
+        print(f"\none Monte Carlo seed ({len(controller.METHODS)} methods, {cfg.epochs} epochs): "
               f"{seconds:.1f} s")
 
 

@@ -47,6 +47,8 @@ from nbconvert.preprocessors import TagRemovePreprocessor
 from tqdm import tqdm
 
 from repro_core import __version__ as CORE_VERSION
+from repro_core.claims import CATEGORIES, overall_verdict
+from repro_core.results import SchemaError, check_document
 from repro_core.paths import BUILD_ENV, NOTEBOOKS, QUICK_ENV, REPORT, REPORT_BUILD
 
 TEMPLATES = REPORT / "templates"
@@ -232,6 +234,10 @@ def _tag_anchors(nb):
     return out
 
 
+_CATEGORY_CSS = {"reproduced": "done", "partly reproduced": "partly", "refuted": "refuted",
+                 "untestable as printed": "untestable", "not reproducible as stated": "todo", "not reproduced": "todo"}
+
+
 def _claim_rows(claims, anchors):
     rows = []
     for c in claims:
@@ -241,37 +247,30 @@ def _claim_rows(claims, anchors):
         if tag and tag not in anchors[page]:
             raise NotebookFailed(f"claim {c.get('claim')!r} names cell tag {tag!r}, not found in {page}")
         ci = c.get("ci95")
+        closest = c.get("closest")
+        value = closest and closest.get("value")
         rows.append({**c, "href": f"{page}.html" + (f"#{anchors[page][tag]}" if tag else ""),
                      "ci_text": f"[{ci[0]:.3g}, {ci[1]:.3g}]" if ci else "",
-                     "css": {"reproduced": "done", "partly": "partly"}.get(c.get("verdict"), "todo")})
+                     "closest_text": "" if not closest else
+                     f"{closest['label']}" + (f": {value:.4g}" if isinstance(value, int | float) else ""),
+                     "n_readings": len(c.get("readings", [])),
+                     "css": _CATEGORY_CSS[c["verdict"]]})
     return rows
 
 
 def _overall_verdicts(papers, claims):
-    """ReScience-style verdict per paper from its claims: [Re] if every claim reproduced,
-    [~Re] (partial) if some are reproduced or partly, [¬Re] if none; with up to three reasons
-    taken from the claims that did not reproduce."""
+    """ReScience-style verdict per paper (:func:`repro_core.claims.overall_verdict`), with up to
+    three reasons taken from the claims that did not reproduce."""
     out = []
     for paper in papers:
         mine = [c for c in claims if c["target"].split(":")[0] == paper["key"]]
-        counts = {}
-        for c in mine:
-            counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
-        good = counts.get("reproduced", 0) + counts.get("partly", 0)
-        if not mine:
-            label = "no claims evaluated yet"
-        elif counts.get("reproduced", 0) == len(mine):
-            label = "[Re]"
-        elif good:
-            label = "[~Re] partial"
-        else:
-            label = "[¬Re]"
+        overall = overall_verdict(mine)
         reasons = []
         for c in mine:
             if c["verdict"] != "reproduced" and c["reason"] not in reasons:
                 reasons.append(c["reason"])
-        out.append({"title": paper["title"], "label": label, "counts": sorted(counts.items()), "n": len(mine),
-                    "reasons": reasons[:3]})
+        out.append({"title": paper["title"], "label": overall["label"], "counts": sorted(overall["counts"].items()),
+                    "n": overall["n"], "reasons": reasons[:3]})
     return out
 
 
@@ -281,6 +280,10 @@ def _write_index(tmp: Path, pages, nav, run_mode: str, anchors):
     files = [p for sub in ("results", "timings") if (tmp / sub).exists() for p in sorted((tmp / sub).glob("*.json"))]
     for path in files:
         doc = json.loads(path.read_text(encoding="utf-8"))
+        try:
+            check_document(doc)
+        except SchemaError as exc:
+            raise NotebookFailed(f"{path.parent.name}/{path.name} does not follow the results schema: {exc}") from None
         results.append({"file": f"{path.parent.name}/{path.name}", "headline": list(doc.get("headline", {}).items())})
         claims += _claim_rows(doc.get("claims", []), anchors)
         if doc.get("deviations"):
@@ -298,7 +301,7 @@ def _write_index(tmp: Path, pages, nav, run_mode: str, anchors):
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=True, undefined=jinja2.StrictUndefined)
     html = env.get_template("index.html.j2").render(
         papers=spec["papers"], pages=pages, nav=nav, results=results, targets=targets, claims=claims,
-        overall=_overall_verdicts(spec["papers"], claims),
+        overall=_overall_verdicts(spec["papers"], claims), categories=CATEGORIES,
         deviations=deviations, run_mode=run_mode, version=CORE_VERSION,
         mathjax_local=MATHJAX_URL, mathjax_config=jinja2.utils.markupsafe.Markup(MATHJAX_CONFIG),
     )

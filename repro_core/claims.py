@@ -30,7 +30,7 @@ The rules are plain functions with known-answer tests (``tests/repro_core/test_c
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 __all__ = [
     "CATEGORIES",
@@ -186,6 +186,10 @@ class Verdict:
             raise ValueError("Verdict: 'refuted' must cite its evidence (a bound, a proof, an identity)")
         if self.category == "not reproduced" and self.closest is None:
             raise ValueError("Verdict: 'not reproduced' must name the closest reading tried")
+
+    def with_note(self, note: str) -> "Verdict":
+        """The same verdict with ``note`` appended to the reason (context, not a new argument)."""
+        return replace(self, reason=f"{self.reason}; {note}") if note else self
 
 
 @dataclass(frozen=True)

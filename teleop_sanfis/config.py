@@ -38,26 +38,11 @@ __all__ = [
     "Deviation",
     "ConfigError",
     "deviations",
-    "PAPER_TABLES",
     "PATCH_SIDES",
 ]
 
 #: Wheel sides a loose-soil patch can lie under.
 PATCH_SIDES = ("both", "right", "left")
-
-#: The numbers printed in the paper's Tables 1-4 (reference values, not results).
-#: Table 1 gives ranges of the "pre-training time" in seconds; Tables 2-4 give one
-#: unlabelled "error" per quantity (the statistic is not stated; signs suggest a signed mean).
-PAPER_TABLES = {
-    "table1": {"ANFIS": (20.0, 25.0), "SANFIS": (15.0, 20.0)},
-    "table2": {"ANFIS": {"theta": 0.9999, "theta_dot": 0.0047},
-               "SANFIS": {"theta": 4.8529e-06, "theta_dot": 1.5817e-04}},
-    "table3": {"ANFIS": {"q_m": -4.7521e-04, "qd_m": -0.0058, "qdd_m": 0.0064},
-               "SANFIS": {"q_m": -7.5854e-05, "qd_m": -2.1220e-05, "qdd_m": -4.8266e-05}},
-    "table4": {"ANFIS": {"q_s": -0.0016, "qd_s": -0.0661, "qdd_s": -0.0103},
-               "SANFIS": {"q_s": 8.7194e-05, "qd_s": -0.0020, "qdd_s": -3.1626e-04}},
-    "conv15": 15.0,
-}
 
 
 @dataclass(frozen=True)
@@ -593,5 +578,3 @@ def _waypoints(cfg):
     if np.max(np.abs(wp[:, 1:])) > cfg.master_workspace:
         raise ConfigError("test_waypoints", f"device positions up to {np.max(np.abs(wp[:, 1:])):g} m "
                           f"leave the workspace +-{cfg.master_workspace:g} m")
-
-

@@ -2,11 +2,11 @@
 
 Coordination outputs (4)
     ``Theta_m = qd_m + Gamma_m q_s``, ``Theta_s = qd_s + Gamma_s q_m`` and their rates
-    ``dTheta_m = qdd_m + Gamma_m qd_s``, ``dTheta_s = qdd_s + Gamma_s qd_m``. The paper uses
-    one ``Gamma``; :func:`coordination_outputs` takes the two gains separately, because the
-    reproduction keeps ``Gamma_s`` (the unlimited-workspace mapping) and sets ``Gamma_m = 0``
-    (see :func:`zero_dynamics_eigenvalues` for why (4) with ``Gamma_m = Gamma_s`` cannot be
-    driven to zero).
+    ``dTheta_m = qdd_m + Gamma_m qd_s``, ``dTheta_s = qdd_s + Gamma_s qd_m`` (the same function
+    one derivative higher). The paper uses one ``Gamma``; :func:`coordination_outputs` takes the
+    two gains separately, because the reproduction keeps ``Gamma_s`` (the unlimited-workspace
+    mapping) and sets ``Gamma_m = 0`` (see :func:`zero_dynamics_eigenvalues` for why (4) with
+    ``Gamma_m = Gamma_s`` cannot be driven to zero).
 Feedback passivation (6)
     With ``taubar_s = b_w qd_s - I_w Gamma_s qd_m`` the wheel dynamics
     ``I_w qdd_s + b_w qd_s = tau_s - r F`` become ``I_w dTheta_s/dt = tauhat_s`` with
@@ -39,12 +39,10 @@ from . import quadrature
 
 __all__ = [
     "coordination_outputs",
-    "coordination_rates",
     "zero_dynamics_eigenvalues",
     "passivation_inputs",
     "master_storage",
     "slave_storage",
-    "coupled_storage",
     "check_force_feedback_gains",
     "energy_integral",
     "PassivityObserver",
@@ -74,14 +72,6 @@ def coordination_outputs(q_m, qd_m, q_s, qd_s, gamma, gamma_master=None):
     gamma_s = _gain(gamma, "gamma", strict=True)
     gamma_m = gamma_s if gamma_master is None else _gain(gamma_master, "gamma_master", strict=False)
     return qd_m + gamma_m * q_s, qd_s + gamma_s * q_m
-
-
-def coordination_rates(qd_m, qdd_m, qd_s, qdd_s, gamma, gamma_master=None):
-    """Rates of (4): ``dTheta_m = qdd_m + Gamma_m qd_s``, ``dTheta_s = qdd_s + Gamma_s qd_m``.
-
-    Same arguments as :func:`coordination_outputs`, one derivative higher.
-    """
-    return coordination_outputs(qd_m, qdd_m, qd_s, qdd_s, gamma, gamma_master)
 
 
 def zero_dynamics_eigenvalues(gamma, gamma_master=None):
@@ -114,17 +104,28 @@ def passivation_inputs(cfg, qd_m, qd_s):
 
     ``taubar_m = -M_m Gamma_m qd_s`` and ``taubar_s = b_w qd_s - I_w Gamma_s qd_m`` (the
     paper's ``-M Gamma qdd`` read as ``M Gamma`` times the derivative of the cross term of (4)).
+    The controller calls this once per control period
+    (:meth:`teleop_sanfis.controller.TeleopController.control`), so the checks are kept cheap.
 
     Parameters
     ----------
     cfg : TeleopConfig
-    qd_m, qd_s : array_like, shape (..., 2)
-        Device velocity (m/s) and wheel speed (rad/s), as measured.
+    qd_m, qd_s : array_like, same shape, e.g. (2,) for one sample or (n, 2)
+        Device velocity (m/s) and wheel speed (rad/s), as measured; finite.
+
+    Returns
+    -------
+    (taubar_m, taubar_s) : tuple of ndarray
+        Shape of the arguments.
     """
-    qd_m, qd_s = _same_shape(qd_m=qd_m, qd_s=qd_s)
-    taubar_m = -cfg.master_mass * cfg.gamma_master_cross * qd_s
-    taubar_s = cfg.wheel_friction * qd_s - cfg.wheel_inertia * cfg.gamma * qd_m
-    return taubar_m, taubar_s
+    qd_m = np.asarray(qd_m, dtype=float)
+    qd_s = np.asarray(qd_s, dtype=float)
+    if qd_m.shape != qd_s.shape:
+        raise ValueError(f"arguments must have the same shape, got {{'qd_m': {qd_m.shape}, 'qd_s': {qd_s.shape}}}")
+    if not (np.isfinite(qd_m).all() and np.isfinite(qd_s).all()):
+        raise ValueError("qd_m and qd_s must be finite (no NaN or inf)")
+    return (-cfg.master_mass * cfg.gamma_master_cross * qd_s,
+            cfg.wheel_friction * qd_s - cfg.wheel_inertia * cfg.gamma * qd_m)
 
 
 def master_storage(cfg, q_m, qd_m):
@@ -137,13 +138,6 @@ def slave_storage(cfg, big_theta_s):
     """Storage of the passivated wheels, ``1/2 Theta_s^T I_w Theta_s`` (J)."""
     big_theta_s = np.asarray(big_theta_s, dtype=float)
     return 0.5 * cfg.wheel_inertia * np.sum(big_theta_s**2, axis=-1)
-
-
-def coupled_storage(cfg, q_m, qd_m, big_theta_s, e_s):
-    """Storage ``S`` of the coupled teleoperator (module docstring), J."""
-    e_s = np.asarray(e_s, dtype=float)
-    return (master_storage(cfg, q_m, qd_m) + slave_storage(cfg, big_theta_s)
-            + 0.5 * cfg.slave_stiffness_gain * np.sum(e_s**2, axis=-1))
 
 
 def check_force_feedback_gains(master_damping, slave_damping_gain, force_feedback_gain):

@@ -12,6 +12,8 @@ three forms that all agree with each other:
   and :class:`RunningIntegral`, the same running integral formed one sample at a time,
   as a discrete controller needs it.
 
+:func:`check_rule` validates a rule name (with its aliases) for the modules that take one.
+
 Rules (``N = n - 1`` intervals)
 -------------------------------
 ``"rectangle"``
@@ -61,6 +63,7 @@ import numpy as np
 
 __all__ = [
     "QUADRATURE_RULES",
+    "check_rule",
     "weights",
     "integrate",
     "cumulative",
@@ -72,6 +75,34 @@ QUADRATURE_RULES = ("rectangle", "trapezoid", "simpson13", "simpson38")
 
 _ALIASES = {"simpson": "simpson13", "simpson1/3": "simpson13", "simpson3/8": "simpson38",
             "trapz": "trapezoid", "left": "rectangle"}
+
+
+def check_rule(rule):
+    """Canonical name of a quadrature rule, or ValueError.
+
+    Parameters
+    ----------
+    rule : str
+        A name of :data:`QUADRATURE_RULES` or an alias (``"simpson"``, ``"simpson1/3"``,
+        ``"simpson3/8"``, ``"trapz"``, ``"left"``); case, spaces and underscores are ignored.
+
+    Returns
+    -------
+    str
+        The entry of :data:`QUADRATURE_RULES`.
+
+    Raises
+    ------
+    ValueError
+        If ``rule`` is not a string or names no rule.
+    """
+    if not isinstance(rule, str):
+        raise ValueError(f"rule must be one of {QUADRATURE_RULES}, got {rule!r}")
+    key = rule.strip().lower().replace(" ", "").replace("_", "")
+    key = _ALIASES.get(key, key)
+    if key not in QUADRATURE_RULES:
+        raise ValueError(f"rule must be one of {QUADRATURE_RULES} (or 'simpson'), got {rule!r}")
+    return key
 
 
 def weights(n, h=1.0, rule="simpson13"):
@@ -94,7 +125,7 @@ def weights(n, h=1.0, rule="simpson13"):
     """
     n = _check_count(n)
     h = _check_spacing(h)
-    rule = _check_rule(rule)
+    rule = check_rule(rule)
     w = np.zeros(n)
     if n == 1:
         return w
@@ -177,7 +208,7 @@ def cumulative(y, h=1.0, rule="simpson13", axis=-1):
     """
     y = _check_samples(y)
     h = _check_spacing(h)
-    rule = _check_rule(rule)
+    rule = check_rule(rule)
     y = np.moveaxis(y, axis, -1)
     n = y.shape[-1]
     out = np.zeros(y.shape)
@@ -231,7 +262,7 @@ class RunningIntegral:
 
     def __init__(self, h, rule="simpson13"):
         self.h = _check_spacing(h)
-        self.rule = _check_rule(rule)
+        self.rule = check_rule(rule)
         self.reset()
 
     def reset(self):
@@ -291,16 +322,6 @@ class RunningIntegral:
 
 
 # --------------------------------------------------------------------------- helpers
-
-def _check_rule(rule):
-    if not isinstance(rule, str):
-        raise ValueError(f"rule must be one of {QUADRATURE_RULES}, got {rule!r}")
-    key = rule.strip().lower().replace(" ", "").replace("_", "")
-    key = _ALIASES.get(key, key)
-    if key not in QUADRATURE_RULES:
-        raise ValueError(f"rule must be one of {QUADRATURE_RULES} (or 'simpson'), got {rule!r}")
-    return key
-
 
 def _check_spacing(h):
     try:

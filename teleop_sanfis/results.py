@@ -1,5 +1,9 @@
 """Results files of the teleoperation study.
 
+:func:`results_payload` assembles everything of ``teleop.json`` (notebook 04) from a Monte
+Carlo result: the configuration and deviation log, Tables 1-4 (:mod:`teleop_sanfis.tables`),
+the verdicts (:mod:`teleop_sanfis.claims`), the passivity minima of (5) and (7), the
+per-seed records and the paper's printed values (:mod:`teleop_sanfis.paper`).
 :func:`write_results` is :func:`repro_core.results.write_results` with ``package`` and
 ``version`` set to this package, so every file says which package produced it; the schema
 is in ``report/README.md``.
@@ -9,12 +13,70 @@ from __future__ import annotations
 
 from functools import partial
 
+import numpy as np
+
 from repro_core import results as _results
 from repro_core.results import read_results
 
 from . import __version__
+from .claims import verdicts
+from .config import deviations
+from .controller import METHODS
+from .metrics import confidence_interval
+from .montecarlo import MonteCarloResult
+from .paper import PAPER_TABLES
+from .tables import error_tables, table1
 
-__all__ = ["write_results", "read_results"]
+__all__ = ["results_payload", "write_results", "read_results"]
 
 #: ``write_results(name, payload, *, headline=None, directory=None)``, stamped ``teleop_sanfis``.
 write_results = partial(_results.write_results, package="teleop_sanfis", version=__version__)
+
+
+def results_payload(mc: MonteCarloResult, *, quick: bool, extra=None):
+    """Everything of teleop.json except the headline (schema in report/README.md).
+
+    Machine-dependent wall-clock times (training time, simulation time) are left out, so
+    that two builds write identical files; the notebook displays them.
+    """
+    cfg = mc.cfg
+    t1 = table1(mc)
+    # wall-clock entries depend on the machine: shown in the notebook, never written to the
+    # results file (two builds must write identical results)
+    t1 = {m: {k: v for k, v in row.items() if not k.startswith("training_wall")} for m, row in t1.items()}
+    tables = error_tables(mc)
+    verdict = verdicts(mc, t1, tables)
+    passivity_rows = {}
+    for method in mc.methods:
+        rows = {}
+        for key in mc.seeds[0].passivity[method]:
+            minima = mc.values(method, lambda s, m, key=key: s.passivity[m][key]["minimum"])
+            rows[key] = {"minimum_over_seeds": float(np.min(minima)),
+                         "minimum": confidence_interval(minima),
+                         "gamma": mc.seeds[0].passivity[method][key]["gamma"],
+                         "passive_all_seeds": bool(all(s.passivity[method][key]["passive"]
+                                                       for s in mc.seeds))}
+        passivity_rows[method] = rows
+    payload = {
+        "config": cfg.to_dict(),
+        "deviations": [d.__dict__ for d in deviations(cfg)],
+        "methods": {m: METHODS[m].__dict__ for m in mc.methods},
+        "monte_carlo": {"n_seeds": mc.n_seeds, "epochs": mc.epochs, "interval": "95% Student t",
+                        "seeds": [s.seed for s in mc.seeds]},
+        "table1": t1,
+        "table2": tables["table2"],
+        "table3": tables["table3"],
+        "table4": tables["table4"],
+        "verdicts": verdict,
+        "passivity": passivity_rows,
+        "per_seed": [{"seed": s.seed, "terrain": s.terrain.to_dict(), "convergence": s.convergence,
+                      "statistics": s.statistics,
+                      "training": {m: {k: v for k, v in row.items() if not k.startswith("wall_")}
+                                   for m, row in s.training.items()}}
+                     for s in mc.seeds],
+        "paper": PAPER_TABLES,
+        "quick": bool(quick),
+    }
+    if extra:
+        payload.update(extra)
+    return payload

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from teleop_sanfis.quadrature import (QUADRATURE_RULES, RunningIntegral, cumulative,
+from teleop_sanfis.quadrature import (QUADRATURE_RULES, RunningIntegral, check_rule, cumulative,
                                       integrate, weights)
 
 H = 0.37            # deliberately not a "nice" spacing
@@ -176,6 +176,16 @@ def test_simpson_alias():
     y = np.arange(7.0) ** 2
     assert integrate(y, 0.5, "simpson") == integrate(y, 0.5, "simpson13")
     assert integrate(y, 0.5, "Simpson_1/3") == integrate(y, 0.5, "simpson13")
+
+
+def test_check_rule_gives_the_canonical_name_of_every_alias():
+    assert [check_rule(r) for r in QUADRATURE_RULES] == list(QUADRATURE_RULES)
+    assert check_rule("Simpson") == check_rule("simpson 1/3") == "simpson13"
+    assert check_rule("Simpson_3/8") == "simpson38"
+    assert check_rule("trapz") == "trapezoid" and check_rule("left") == "rectangle"
+    for bad in ("midpoint", None, 3):
+        with pytest.raises(ValueError, match="rule must be one of"):
+            check_rule(bad)
 
 
 @pytest.mark.parametrize("call, match", [

@@ -25,8 +25,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Arc, Circle, FancyArrowPatch, FancyBboxPatch, Rectangle
 
-from .anfis import ANFIS
-from .config import TeleopConfig
+from ..anfis import ANFIS
+from ..config import TeleopConfig
 
 __all__ = ["fig1_path_following", "fig2_control_structure", "fig3_network",
            "compensator_input_labels", "LAYERS"]
@@ -38,7 +38,7 @@ LAYERS = ("input", "mf", "rule", "norm", "consequent", "output")
 def compensator_input_labels(long=False):
     """Labels of the 3 inputs of the teleop compensator network.
 
-    The inputs are those of :meth:`teleop_sanfis.experiment.TeleopController.features`,
+    The inputs are those of :meth:`teleop_sanfis.controller.TeleopController.features`,
     evaluated per wheel j (k is the other wheel): the commanded wheel speed
     ``-Gamma q_m,j``, its commanded acceleration ``-Gamma qdot_m,j`` and the other wheel's
     commanded acceleration ``-Gamma qdot_m,k``.

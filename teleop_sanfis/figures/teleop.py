@@ -1,8 +1,8 @@
 """Figures of the teleoperation notebook, one function per figure.
 
-Each function takes computed data (runs, reports, tables from
-:mod:`teleop_sanfis.experiment`), draws one figure and returns the
-:class:`matplotlib.figure.Figure`. Figures of the paper are named after it
+Each function takes computed data (runs of :mod:`teleop_sanfis.montecarlo`, reports of
+:mod:`teleop_sanfis.metrics`, tables of :mod:`teleop_sanfis.tables`), draws one figure and
+returns the :class:`matplotlib.figure.Figure`. Figures of the paper are named after it
 (``fig4_coordination_error`` serves Figs. 4 and 5, ``fig6_wheel_angle_error`` Figs. 6 and 7);
 the others are named after what they show. Loose-soil stretches are shaded (right wheel
 above, left wheel below the axis centre line where the two differ).
@@ -13,7 +13,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from . import experiment
+from .. import metrics
 
 __all__ = [
     "command_and_path_figure",
@@ -62,7 +62,7 @@ def fig4_coordination_error(runs, method, cfg, reference="baseline"):
     Rows: master ``q_m - q_h`` (mm), slave velocity error ``Theta_s`` (4) (rad/s), slave
     accumulated error ``e_s`` (9) (rad). The reference method (uncompensated) is drawn in grey.
     """
-    errors = {m: experiment.error_signals(r, cfg) for m, r in runs.items()}
+    errors = {m: metrics.error_signals(r, cfg) for m, r in runs.items()}
     rows = (("q_m", 1e3, "master $q_m - q_h$ (mm)"), ("qd_s", 1.0, "slave $\\Theta_s$ (rad/s)"),
             ("q_s", 1.0, "slave $e_s$ (rad)"))
     fig, axes = plt.subplots(len(rows), 2, figsize=(11, 6.4), sharex=True)
@@ -91,7 +91,7 @@ def fig4_coordination_error(runs, method, cfg, reference="baseline"):
 
 def fig6_wheel_angle_error(runs, method, cfg, reference="baseline"):
     """Figs. 6/7: wheel slip angle ``theta`` and its rate, right and left, for one method."""
-    errors = {m: experiment.error_signals(r, cfg) for m, r in runs.items()}
+    errors = {m: metrics.error_signals(r, cfg) for m, r in runs.items()}
     rows = (("theta", "slip angle $\\theta$ (rad)"), ("theta_dot", "$\\dot\\theta$ (rad/s)"))
     fig, axes = plt.subplots(2, 2, figsize=(11, 4.6), sharex=True)
     t = runs[method].t
@@ -121,7 +121,7 @@ def passivity_figure(reports, t, cfg):
     Parameters
     ----------
     reports : dict
-        ``{method: experiment.passivity_report(run, cfg)}``.
+        ``{method: metrics.passivity_report(run, cfg)}``.
     t : ndarray
         Sample times.
     """
@@ -174,7 +174,7 @@ def monte_carlo_figure(tables, methods, statistic="rms"):
     Parameters
     ----------
     tables : dict
-        :func:`experiment.error_tables`.
+        :func:`teleop_sanfis.tables.error_tables`.
     methods : sequence of str
     statistic : {"rms", "mean"}
     """
@@ -199,9 +199,9 @@ def monte_carlo_figure(tables, methods, statistic="rms"):
 def convergence_band_figure(runs, cfg, bands):
     """Convergence time of Table 1 as a function of the band, for the runs of one seed."""
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
-    window = experiment.convergence_window_samples(cfg)
+    window = metrics.convergence_window_samples(cfg)
     for method, run in runs.items():
-        times = [experiment.convergence_time(run.t, run.big_theta_s, b, window) for b in bands]
+        times = [metrics.convergence_time(run.t, run.big_theta_s, b, window) for b in bands]
         times = [np.nan if v is None else v for v in times]
         ax.plot(bands, times, marker=".", color=_COLORS.get(method), label=method)
     ax.axvline(cfg.convergence_band, color="k", lw=0.8, ls=":", label="band used")

@@ -1,0 +1,221 @@
+"""Verdicts on the teleoperation paper's claims (Tables 1-4, "within 15 s").
+
+:func:`claims` turns the Monte Carlo payload of :func:`teleop_sanfis.tables.results_payload`
+into :class:`repro_core.claims.Claim` records, one per printed claim, with the readings tried
+(headline first) and one verdict category of :data:`repro_core.claims.CATEGORIES`. The paper's
+values come from :mod:`teleop_sanfis.paper`; the criteria for claims the paper states without
+a test are :data:`teleop_sanfis.paper.CRITERIA`.
+
+Rules
+-----
+* Tables 2-4 ("SANFIS error smaller than ANFIS by the printed factor |ANFIS| / |SANFIS|"): if
+  the quantity barely responds to compensation at all (the RMS of the uncompensated baseline and
+  of ANFIS differ by less than ``CRITERIA["response_rel"]``), it cannot show a difference between
+  two compensators: ``untestable as printed``. Otherwise the printed factor is compared with our
+  ratios RMS(ANFIS) / RMS(reading) (:func:`repro_core.claims.judge_value`, within
+  ``CRITERIA["ratio_rel_tol"]``), over the SANFIS readings run (Simpson 1/3 headline; trapezoid,
+  Simpson 3/8 where run) and the ratio of |signed means|.
+* Table 1 ranges: the mean convergence time against the printed range (its centre, with half
+  its width as tolerance). The ordering (SANFIS faster): the paired difference of convergence
+  times (:func:`repro_core.claims.judge_effect`).
+* "within 15 s": the upper end of the interval of SANFIS' convergence time below 15 s, every
+  seed converged (:func:`repro_core.claims.judge_threshold`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from repro_core.claims import (Claim, Reading, judge_effect, judge_threshold, judge_value, untestable)
+
+from .metrics import confidence_interval
+from .montecarlo import MonteCarloResult
+from .paper import CRITERIA, PAPER_TABLES, claim
+from .tables import error_tables, table1
+
+__all__ = ["verdicts", "claims", "claims_frame"]
+
+_SANFIS_READINGS = (("SANFIS", "Simpson 1/3 (the paper's SANFIS)"), ("trapezoid", "trapezoid rule"),
+                    ("simpson38", "Simpson 3/8 rule"))
+
+
+def verdicts(mc: MonteCarloResult, t1=None, tables=None):
+    """One verdict per claim of the paper (Tables 1-4, 'convergent within 15 s').
+
+    Rules (paired over seeds, 95 % Student-t intervals):
+
+    * error tables: the paper claims SANFIS < ANFIS for every quantity, by the factor
+      |ANFIS| / |SANFIS| of its printed values (6 to 2e5). "contradicted" if the interval of
+      RMS(SANFIS) - RMS(ANFIS) lies above 0; "not reproduced (no difference resolved)" if it
+      contains 0; if it lies below 0, "reproduced" when our ratio RMS(ANFIS) / RMS(SANFIS) is at
+      least half the paper's factor, else "direction only" (SANFIS smaller, but by far less
+      than the paper's factor).
+    * Table 1: the ranges (ANFIS 20-25 s, SANFIS 15-20 s) are "reproduced" if the interval of
+      our mean convergence time lies inside the range; the ordering claim (SANFIS faster)
+      uses the paired difference like the error tables.
+    * conv15: "reproduced" if every seed's SANFIS run converged and the upper end of the
+      interval of the convergence time is <= 15 s.
+    """
+    t1 = table1(mc) if t1 is None else t1
+    tables = error_tables(mc) if tables is None else tables
+    out = {}
+    both = "ANFIS" in mc.methods and "SANFIS" in mc.methods
+    if both:
+        for table, entries in tables.items():
+            for key, entry in entries.items():
+                diff = entry["SANFIS_minus_ANFIS_rms"]
+                pa, ps = entry["methods"]["ANFIS"]["paper"], entry["methods"]["SANFIS"]["paper"]
+                ma, ms = entry["methods"]["ANFIS"]["mean"]["mean"], entry["methods"]["SANFIS"]["mean"]["mean"]
+                ra, rs = entry["methods"]["ANFIS"]["rms"]["mean"], entry["methods"]["SANFIS"]["rms"]["mean"]
+                paper_ratio = abs(pa) / abs(ps) if ps else None
+                our_ratio = ra / rs if rs else None
+                verdict = _difference_verdict(diff)
+                if verdict == "reproduced" and paper_ratio is not None and our_ratio is not None \
+                        and our_ratio < 0.5 * paper_ratio:
+                    verdict = "direction only"
+                out[f"{table}:{key}"] = {
+                    "claim": f"SANFIS error in {entry['symbol']} smaller than ANFIS "
+                             f"(paper {pa:.4g} vs {ps:.4g})",
+                    "verdict": verdict,
+                    "paper_ratio_abs": paper_ratio,
+                    "our_ratio_abs_mean": abs(ma) / abs(ms) if ms else None,
+                    "our_ratio_rms": our_ratio,
+                    "difference_rms": diff,
+                }
+        conv_a = mc.values("ANFIS", lambda s, m: s.convergence[m])
+        conv_s = mc.values("SANFIS", lambda s, m: s.convergence[m])
+        out["table1:order"] = {"claim": "SANFIS needs less (pre-training) convergence time than ANFIS",
+                               "verdict": _difference_verdict(confidence_interval(conv_s - conv_a)),
+                               "difference": confidence_interval(conv_s - conv_a)}
+        for name in ("ANFIS", "SANFIS"):
+            lo, hi = PAPER_TABLES["table1"][name]
+            ci = t1[name]["convergence_time_s"]
+            inside = (ci["low"] is not None and ci["n_missing"] == 0
+                      and lo <= ci["low"] and ci["high"] <= hi)
+            out[f"table1:{name}"] = {
+                "claim": f"{name} convergence time {lo:g}-{hi:g} s",
+                "verdict": "reproduced" if inside else "not reproduced",
+                "ours": ci,
+            }
+    if "SANFIS" in mc.methods:
+        ci = t1["SANFIS"]["convergence_time_s"]
+        ok = ci["n_missing"] == 0 and ci["high"] is not None and ci["high"] <= PAPER_TABLES["conv15"]
+        out["conv15"] = {"claim": "with SANFIS all trajectories converge within 15 s",
+                         "verdict": "reproduced" if ok else "not reproduced", "ours": ci}
+    return out
+
+
+def claims(payload, *, page, cell_tag):
+    """Every claim of the teleoperation paper with its verdict, from the Monte Carlo payload.
+
+    Returns
+    -------
+    list of Claim
+    """
+    out = []
+    for table in ("table2", "table3", "table4"):
+        for key, entry in payload[table].items():
+            out.append(_error_claim(table, key, entry, page, cell_tag))
+    out += _table1_claims(payload, page, cell_tag)
+    return out
+
+
+def claims_frame(claim_list):
+    """The claims as a table for the notebook (category, our value, closest reading, reason)."""
+    import pandas as pd
+
+    return pd.DataFrame([{"claim": c.paper.claim, "paper": c.paper.printed, "ours": c.ours,
+                          "verdict": c.verdict.category,
+                          "closest reading": "" if c.verdict.closest is None else c.verdict.closest.label,
+                          "readings tried": len(c.readings), "reason": c.verdict.reason} for c in claim_list])
+
+
+# ----------------------------------------------------------------------------- private
+
+
+def _rms(entry, method):
+    m = entry["methods"].get(method)
+    return None if m is None else m["rms"]["mean"]
+
+
+def _error_claim(table, key, entry, page, cell_tag):
+    paper = claim(f"{table}:{key}")
+    base, anfis = _rms(entry, "baseline"), _rms(entry, "ANFIS")
+    readings = []
+    for method, words in _SANFIS_READINGS:
+        rms = _rms(entry, method)
+        if rms:
+            readings.append(Reading(f"RMS(ANFIS) / RMS({method})", anfis / rms, None, words))
+    ma = entry["methods"]["ANFIS"]["mean"]["mean"]
+    ms = entry["methods"]["SANFIS"]["mean"]["mean"]
+    if ms:
+        readings.append(Reading("|mean(ANFIS)| / |mean(SANFIS)|", abs(ma) / abs(ms), None,
+                                "the tables' unlabelled statistic read as a signed mean"))
+    diff = entry["SANFIS_minus_ANFIS_rms"]
+    ours = f"RMS ratio ANFIS/SANFIS {readings[0].value:.3f}"
+    if base is not None and anfis is not None:
+        response = abs(anfis - base) / abs(base)
+        limit, words = CRITERIA["response_rel"]
+        if response < limit:
+            verdict = untestable(
+                f"{entry['symbol']} barely responds to compensation: RMS without compensation {base:.4g}, with ANFIS "
+                f"{anfis:.4g} ({100 * response:.2g} %, below {100 * limit:g} %: {words}); it cannot show a "
+                f"factor {paper.value:.3g} between two compensators", readings)
+            return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)
+    verdict = judge_value(paper, readings, rel_tol=CRITERIA["ratio_rel_tol"][0])
+    if diff.get("low") is not None:
+        verdict = verdict.with_note(f"paired RMS(SANFIS) - RMS(ANFIS): {diff['mean']:.3g} "
+                                    f"[{diff['low']:.3g}, {diff['high']:.3g}]")
+    return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)
+
+
+def _interval(ci):
+    return None if ci.get("low") is None else (ci["low"], ci["high"])
+
+
+def _table1_claims(payload, page, cell_tag):
+    t1 = payload["table1"]
+    out = []
+    for name in ("ANFIS", "SANFIS"):
+        if name not in t1:
+            continue
+        paper = claim(f"table1:{name}")
+        lo, hi = t1[name]["paper_s"]
+        ci = t1[name]["convergence_time_s"]
+        reading = Reading("simulated time until the error stays in the band (seeds that converged)", ci["mean"],
+                          _interval(ci), f"{ci['n_missing']} seeds did not converge")
+        verdict = judge_value(paper, [reading], abs_tol=(hi - lo) / 2)
+        out.append(Claim(paper, verdict, (reading,), _fmt(ci), page, cell_tag))
+    order = payload["verdicts"].get("table1:order")
+    if order is not None:
+        d = order["difference"]
+        reading = Reading("SANFIS minus ANFIS convergence time, paired over seeds", d["mean"], _interval(d))
+        out.append(Claim(claim("table1:order"), judge_effect(claim("table1:order"), [reading], direction=-1),
+                         (reading,), _fmt(d), page, cell_tag))
+    if "SANFIS" in t1:
+        ci = t1["SANFIS"]["convergence_time_s"]
+        value = math.inf if ci["n_missing"] else ci["mean"]
+        reading = Reading("SANFIS convergence time (every seed must converge)", None if ci["mean"] is None else value,
+                          None if ci["n_missing"] else _interval(ci), f"{ci['n_missing']} seeds did not converge")
+        verdict = judge_threshold(claim("conv15"), [reading], claim("conv15").value,
+                                  criterion="the whole interval below 15 s")
+        out.append(Claim(claim("conv15"), verdict, (reading,), _fmt(ci), page, cell_tag))
+    return out
+
+
+def _fmt(ci):
+    if ci.get("mean") is None:
+        return "n/a"
+    if ci.get("low") is None:
+        return f"{ci['mean']:.3g} s"
+    return f"{ci['mean']:.3g} s [{ci['low']:.3g}, {ci['high']:.3g}]"
+
+
+def _difference_verdict(ci):
+    if ci["low"] is None:
+        return "undecided (fewer than 2 seeds)"
+    if ci["high"] < 0:
+        return "reproduced"
+    if ci["low"] > 0:
+        return "contradicted"
+    return "not reproduced (no difference resolved)"

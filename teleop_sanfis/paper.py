@@ -1,0 +1,73 @@
+"""The paper's printed values, as data.
+
+Suganya & Arulmozhi, "Passive Adaptive Network Fuzzy Inference Controller Based wheeled
+Mobile Robot", WSEAS Trans. Systems 19, 2020: Table 1 (pre-training / convergence time of
+ANFIS and SANFIS), Tables 2-4 (the errors of the wheel angle, the master and the slave
+coordinates) and the claim "within 15 seconds all the trajectories are convergent".
+These are reference values to set results against, never results.
+"""
+
+from __future__ import annotations
+
+from repro_core.claims import PaperClaim
+
+__all__ = ["PAPER_TABLES", "SYMBOLS", "CRITERIA", "CLAIMS", "claim"]
+
+#: The numbers printed in the paper's Tables 1-4 (reference values, not results).
+#: Table 1 gives ranges of the "pre-training time" in seconds; Tables 2-4 give one
+#: unlabelled "error" per quantity (the statistic is not stated; signs suggest a signed mean).
+PAPER_TABLES = {
+    "table1": {"ANFIS": (20.0, 25.0), "SANFIS": (15.0, 20.0)},
+    "table2": {"ANFIS": {"theta": 0.9999, "theta_dot": 0.0047},
+               "SANFIS": {"theta": 4.8529e-06, "theta_dot": 1.5817e-04}},
+    "table3": {"ANFIS": {"q_m": -4.7521e-04, "qd_m": -0.0058, "qdd_m": 0.0064},
+               "SANFIS": {"q_m": -7.5854e-05, "qd_m": -2.1220e-05, "qdd_m": -4.8266e-05}},
+    "table4": {"ANFIS": {"q_s": -0.0016, "qd_s": -0.0661, "qdd_s": -0.0103},
+               "SANFIS": {"q_s": 8.7194e-05, "qd_s": -0.0020, "qdd_s": -3.1626e-04}},
+    "conv15": 15.0,
+}
+
+#: The paper's symbols of the quantities of Tables 2-4.
+SYMBOLS = {"theta": "θ", "theta_dot": "θ̇", "q_m": "q_m", "qd_m": "q̇_m", "qdd_m": "q̈_m",
+           "q_s": "q_s", "qd_s": "q̇_s", "qdd_s": "q̈_s"}
+
+#: Our criteria for testing claims the paper states without a test: ``{key: (value, words)}``.
+CRITERIA = {
+    "response_rel": (0.01, "a quantity whose RMS changes by less than 1 % between no compensation and ANFIS "
+                           "does not respond to the compensator"),
+    "ratio_rel_tol": (0.5, "a ratio within 50 % of the printed factor counts as reached"),
+}
+
+
+def _claims():
+    out = []
+    for table in ("table2", "table3", "table4"):
+        anfis, sanfis = PAPER_TABLES[table]["ANFIS"], PAPER_TABLES[table]["SANFIS"]
+        for key in anfis:
+            a, s = anfis[key], sanfis[key]
+            out.append(PaperClaim(
+                f"{table}:{key}", f"teleop:{table}", f"SANFIS error in {SYMBOLS[key]} smaller than ANFIS "
+                f"(paper {a:.4g} vs {s:.4g})", f"|ANFIS|/|SANFIS| = {abs(a) / abs(s):.3g}", abs(a) / abs(s),
+                f"ratio of the ANFIS error to the SANFIS error in {SYMBOLS[key]} (statistic not stated)",
+                f"Table {table[-1]}"))
+    for name, (lo, hi) in PAPER_TABLES["table1"].items():
+        out.append(PaperClaim(f"table1:{name}", "teleop:table1", f"{name} convergence time {lo:g}-{hi:g} s",
+                              f"{lo:g}-{hi:g} s", (lo + hi) / 2, "pre-training (convergence) time, s", "Table 1"))
+    out.append(PaperClaim("table1:order", "teleop:table1", "SANFIS needs less (pre-training) convergence time than ANFIS",
+                          "SANFIS faster", None, "SANFIS minus ANFIS convergence time, s", "Table 1"))
+    out.append(PaperClaim("conv15", "teleop:conv15", "with SANFIS all trajectories converge within 15 s",
+                          f"within {PAPER_TABLES['conv15']:g} s", PAPER_TABLES["conv15"],
+                          "convergence time of every SANFIS trajectory, s", "Section 5"))
+    return {c.key: c for c in out}
+
+
+#: ``{key: PaperClaim}``: every claim of the paper given a verdict.
+CLAIMS = _claims()
+
+
+def claim(key: str) -> PaperClaim:
+    """The paper's claim ``key`` (a key of :data:`CLAIMS`); KeyError names the known keys."""
+    try:
+        return CLAIMS[key]
+    except KeyError:
+        raise KeyError(f"no claim {key!r} in the teleoperation paper's table; known: {sorted(CLAIMS)}") from None

@@ -1,0 +1,187 @@
+"""The paper's Tables 1-4 from a Monte Carlo result, and their presentation.
+
+Table 1 (:func:`table1`)
+    Per method: convergence time (simulated s, :func:`teleop_sanfis.metrics.convergence_time`),
+    wall-clock training time, epochs until the training error is within
+    ``training_convergence_tol`` of its final value, training RMSE; the paper's ranges.
+Tables 2-4 (:func:`error_tables`)
+    Per quantity of :data:`teleop_sanfis.metrics.QUANTITIES` and method: 95 % intervals of the
+    signed mean and of the RMS over the seeds, the paper's printed value, and the paired
+    differences SANFIS - ANFIS.
+Presentation
+    :func:`table1_frame`, :func:`error_table_frame`, :func:`verdict_frame`,
+    :func:`passivity_frame` turn the results payload (:func:`teleop_sanfis.results.results_payload`)
+    into :class:`pandas.DataFrame` objects; :func:`headline` gives the few numbers of the
+    report index.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controller import METHODS
+from .metrics import QUANTITIES, confidence_interval
+from .montecarlo import MonteCarloResult
+from .paper import PAPER_TABLES
+
+__all__ = [
+    "table1",
+    "error_tables",
+    "table1_frame",
+    "error_table_frame",
+    "verdict_frame",
+    "passivity_frame",
+    "headline",
+]
+
+
+def table1(mc: MonteCarloResult):
+    """Table 1 rows: convergence time (simulated), training wall time and epochs, per method."""
+    rows = {}
+    for method in mc.methods:
+        conv = mc.values(method, lambda s, m: s.convergence[m])
+        row = {"convergence_time_s": confidence_interval(conv),
+               "converged_fraction": float(np.mean(np.isfinite(conv))),
+               "paper_s": PAPER_TABLES["table1"].get(method)}
+        if METHODS[method].compensated:
+            row["training_wall_s"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["wall_seconds"]))
+            row["training_wall_to_converge_s"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["wall_seconds_to_converge"]))
+            row["training_improvement_fraction"] = confidence_interval(
+                mc.values(method, lambda s, m: 1.0 - s.training[m]["rmse_selected"]
+                          / s.training[m]["rmse_first_epoch"]))
+            row["epochs_to_converge"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["epochs_to_converge"]))
+            row["training_rmse"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["final_rmse"]))
+        rows[method] = row
+    return rows
+
+
+def error_tables(mc: MonteCarloResult):
+    """Tables 2-4: per quantity and method, intervals of the signed mean and of the RMS."""
+    tables = {"table2": {}, "table3": {}, "table4": {}}
+    for key, (table, symbol, unit, description) in QUANTITIES.items():
+        entry = {"symbol": symbol, "unit": unit, "description": description, "methods": {}}
+        for method in mc.methods:
+            paper = PAPER_TABLES[table].get(method, {}).get(key)
+            entry["methods"][method] = {
+                "mean": confidence_interval(mc.values(method, lambda s, m: s.statistics[m][key]["mean"])),
+                "rms": confidence_interval(mc.values(method, lambda s, m: s.statistics[m][key]["rms"])),
+                "paper": paper,
+            }
+        if "ANFIS" in mc.methods and "SANFIS" in mc.methods:
+            for stat in ("mean", "rms"):
+                a = mc.values("ANFIS", lambda s, m: s.statistics[m][key][stat])
+                b = mc.values("SANFIS", lambda s, m: s.statistics[m][key][stat])
+                diff = np.abs(b) - np.abs(a) if stat == "mean" else b - a
+                entry[f"SANFIS_minus_ANFIS_{'abs_mean' if stat == 'mean' else 'rms'}"] = \
+                    confidence_interval(diff)
+        tables[table][key] = entry
+    return tables
+
+
+def table1_frame(payload):
+    """Table 1 of the payload as a :class:`pandas.DataFrame` (mean [95% interval])."""
+    import pandas as pd
+
+    rows = []
+    for method, row in payload["table1"].items():
+        paper = row.get("paper_s")
+        rows.append({
+            "method": method,
+            "paper (s)": "-" if paper is None else f"{paper[0]:g}-{paper[1]:g}",
+            "convergence time, simulated (s)": _fmt_ci(row["convergence_time_s"]),
+            "converged runs": f"{row['converged_fraction']:.0%}",
+            "training, wall-clock (s)": _fmt_ci(row.get("training_wall_s"), 3) if "training_wall_s" in row else "-",
+            "wall-clock to 90% of improvement (s)": (_fmt_ci(row.get("training_wall_to_converge_s"), 3)
+                                                     if "training_wall_to_converge_s" in row else "-"),
+            "epochs to 90% of improvement": (_fmt_ci(row.get("epochs_to_converge"), 3)
+                                             if "epochs_to_converge" in row else "-"),
+            "training RMSE (N m)": _fmt_ci(row.get("training_rmse"), 4) if "training_rmse" in row else "-",
+        })
+    return pd.DataFrame(rows).set_index("method")
+
+
+def error_table_frame(payload, table, statistic="mean"):
+    """Table 2, 3 or 4 of the payload: paper value and our interval per quantity and method."""
+    import pandas as pd
+
+    rows = []
+    for key, entry in payload[table].items():
+        row = {"quantity": f"{entry['symbol']} ({entry['unit']})"}
+        for method, values in entry["methods"].items():
+            if values["paper"] is not None:
+                row[f"{method} paper"] = f"{values['paper']:.4g}"
+            row[f"{method} ours ({statistic})"] = _fmt_ci(values[statistic], 3)
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("quantity")
+
+
+def verdict_frame(payload):
+    """One row per claim: the claim, the verdict and the numbers it rests on."""
+    import pandas as pd
+
+    rows = []
+    for key, v in payload["verdicts"].items():
+        detail = ""
+        if "difference_rms" in v:
+            detail = (f"RMS(SANFIS) - RMS(ANFIS) = {_fmt_ci(v['difference_rms'], 3)}; |ANFIS|/|SANFIS|: "
+                      f"paper {v['paper_ratio_abs']:.3g}, ours (mean) "
+                      f"{'n/a' if v['our_ratio_abs_mean'] is None else format(v['our_ratio_abs_mean'], '.4g')}, "
+                      f"ours (RMS) {'n/a' if v['our_ratio_rms'] is None else format(v['our_ratio_rms'], '.4g')}")
+        elif "difference" in v:
+            detail = f"T(SANFIS) - T(ANFIS) = {_fmt_ci(v['difference'], 3)} s"
+        elif "ours" in v:
+            detail = f"ours {_fmt_ci(v['ours'], 3)} s"
+        rows.append({"claim id": key, "claim": v["claim"], "verdict": v["verdict"], "evidence": detail})
+    return pd.DataFrame(rows).set_index("claim id")
+
+
+def passivity_frame(payload):
+    """Smallest value of every energy integral over all seeds, with gamma, per method."""
+    import pandas as pd
+
+    rows = []
+    for method, entries in payload["passivity"].items():
+        for key, row in entries.items():
+            rows.append({"method": method, "integral": key, "gamma": row["gamma"],
+                         "smallest value over seeds": row["minimum_over_seeds"],
+                         "minimum, mean [95%]": _fmt_ci(row["minimum"], 3),
+                         ">= -gamma in every seed": row["passive_all_seeds"]})
+    return pd.DataFrame(rows).set_index(["method", "integral"])
+
+
+def headline(payload):
+    """The few numbers the report index shows for this notebook."""
+    verdict = payload["verdicts"]
+    error_keys = [k for k in verdict if k.startswith(("table2", "table3", "table4"))]
+    counts = {}
+    for k in error_keys:
+        counts[verdict[k]["verdict"]] = counts.get(verdict[k]["verdict"], 0) + 1
+    out = {f"Tables 2-4 'SANFIS < ANFIS' ({len(error_keys)} claims)":
+           ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))}
+    if "table4:qd_s" in verdict:
+        v = verdict["table4:qd_s"]
+        out[f"RMS ratio ANFIS/SANFIS of q̇_s error (paper |ratio| {v['paper_ratio_abs']:.3g})"] = \
+            round(v["our_ratio_rms"], 4)
+    t1 = payload["table1"]
+    for method in ("ANFIS", "SANFIS"):
+        if method in t1:
+            out[f"convergence time {method}, simulated s (paper {t1[method]['paper_s'][0]:g}-{t1[method]['paper_s'][1]:g})"] = \
+                _fmt_ci(t1[method]["convergence_time_s"], 3)
+    p = payload["passivity"].get("SANFIS") or next(iter(payload["passivity"].values()))
+    out["smallest (5) slave / coupled supply, J (gamma = 0)"] = (
+        f"{p['P5_s']['minimum_over_seeds']:.3g} / {p['P_coupled']['minimum_over_seeds']:.3g}")
+    return out
+
+
+# ============================================================================ helpers
+
+def _fmt_ci(ci, digits=4):
+    if ci is None or ci.get("mean") is None:
+        return "n/a"
+    if ci.get("low") is None:
+        return f"{ci['mean']:.{digits}g}"
+    return f"{ci['mean']:.{digits}g} [{ci['low']:.{digits}g}, {ci['high']:.{digits}g}]"
