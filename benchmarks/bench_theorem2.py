@@ -9,24 +9,32 @@ Both are checked on (43) for every combination afterwards. By default the naive 
 only on the design without smoothing models (3-state observer); ``--full`` also runs it on the
 23-state observer (expect many minutes).
 
+Last line: the wall time of the vectorized closed-loop simulation (100 runs of the design without
+smoothing models), against the budget of 5 s it was written for.
+
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py [--full]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
 
 from nlos_repro import tracking as tr
 from nlos_repro.config import SectionV
+from nlos_repro.fuzzy import build_ts_model
 from nlos_repro.lmi.theorem2 import design_step2
+
+#: Wall-time budget of 100 closed-loop runs (seconds).
+SIM_BUDGET_S = 5.0
 
 
 def naive_step2(cfg, design, smoothing):
     """Step 2 with per-rule gains and every observer pair (no sharing, no deduplication)."""
-    ts = tr.build_ts_model(cfg)
+    ts = build_ts_model(cfg)
     base = tr.design_tracking(cfg, design, ts=ts, smoothing=smoothing, verify=False)
     obs = base.observer
     J, n = obs.A.shape[0], obs.n_states
@@ -53,7 +61,7 @@ def naive_step2(cfg, design, smoothing):
                       n_obs_gains=J, solver="SDPA")
     t = time.perf_counter() - t0
     L = np.stack(s2.L)
-    ctrl = tr._replace(base, L=L, P2=s2.P2, P3=s2.P3, rho=s2.rho)
+    ctrl = dataclasses.replace(base, L=L, P2=s2.P2, P3=s2.P3, rho=s2.rho)
     rep = tr.verify_design(ctrl)
     return t + base.step1.solve_time, s2.rho, s2.n_lmis, rep
 
@@ -79,15 +87,16 @@ def main():
             continue
         tn, rn, nn, vn = naive_step2(cfg, design, smoothing)
         rows.append((label, f"{tn:.1f}", f"{rn:.6g}", str(nn), vn.passed, f"{tf:.1f}", f"{rf:.6g}", str(nf), vf.passed))
-    t0 = time.perf_counter()
     c = tr.design_tracking(cfg, design, smoothing=False)
+    t0 = time.perf_counter()
     tr.simulate_closed_loop(cfg, c, 100, np.random.default_rng(0))
-    t_sim = time.perf_counter() - t0 - c.design_time - c.verify_time
+    t_sim = time.perf_counter() - t0
     head = ("system", "naive s", "naive rho", "naive LMIs", "naive (43) ok", "fast s", "fast rho", "fast LMIs", "fast (43) ok")
     w = [max(len(str(r[k])) for r in [head, *rows]) for k in range(len(head))]
     for r in [head, *rows]:
         print("  ".join(str(x).ljust(w[k]) for k, x in enumerate(r)))
-    print(f"closed-loop simulation, 100 runs x {cfg.horizon} steps (vectorized): {t_sim:.2f} s")
+    print(f"closed-loop simulation, 100 runs x {cfg.horizon} steps (vectorized, without smoothing models): "
+          f"{t_sim:.2f} s = {t_sim / SIM_BUDGET_S:.2f} x the {SIM_BUDGET_S:g} s budget")
 
 
 if __name__ == "__main__":

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from repro_core.claims import (Claim, Reading, judge_effect, judge_threshold, judge_value,
+from repro_core.claims import (Claim, Reading, claims_frame, judge_effect, judge_threshold, judge_value,
                                not_reproducible_as_stated)
 from repro_core.stats import bootstrap_interval, paired_difference
 
 from .paper import CRITERIA, claim
 
 __all__ = [
+    "claims_frame",
     "average_error_claims",
     "crossing_claim",
     "theorem1_claim",
@@ -62,7 +63,7 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     readings = [_reading(_PROPOSED, summaries[_PROPOSED], "filter (15) with the smoothing model: a one-step predictor")]
     readings += [_reading(k, summaries[k]) for k in hinf if k != _PROPOSED]
     readings += [Reading(f"{k}, {alt}", v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("H-inf")]
-    context = "" if pcrlb is None else (f"; context: the predicted PCRLB on the position RMSE is "
+    context = "" if pcrlb is None else (f"context: the predicted PCRLB on the position RMSE is "
                                          f"{pcrlb['PCRLB pose model, predicted']:.3f} m (an RMSE, not a mean error)")
     proposed = _claim("avgerr_proposed", readings, judge_value(claim("avgerr_proposed"), readings, rel_tol=rel),
                       page, cell_tag, context)
@@ -191,6 +192,4 @@ def _reading(label, summary, note=""):
 
 def _claim(key, readings, verdict, page, cell_tag, context=""):
     head = readings[0]
-    if context:
-        verdict = type(verdict)(verdict.category, verdict.reason + context, verdict.closest, verdict.evidence)
-    return Claim(claim(key), verdict, tuple(readings), f"{head.value:.3f}", page, cell_tag)
+    return Claim(claim(key), verdict.with_note(context), tuple(readings), f"{head.value:.3f}", page, cell_tag)

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from repro_core.linsys import group_identical
 
 from .config import LOCAL_MODELS, SectionV
 from .model import input_matrix, output_jacobian, output_map
@@ -138,16 +139,13 @@ class TSModel:
         Returns
         -------
         unique : numpy.ndarray, shape (K, 4, 3)
-            The distinct local output matrices.
+            The distinct local output matrices, in order of first occurrence
+            (:func:`repro_core.linsys.group_identical`).
         index : numpy.ndarray, shape (J,)
             ``unique[index[i]]`` is C_i.
         """
-        flat = self.C_local.reshape(self.n_rules, -1)
-        _, first, index = np.unique(flat, axis=0, return_index=True, return_inverse=True)
-        order = np.argsort(first)
-        remap = np.empty_like(order)
-        remap[order] = np.arange(order.size)
-        return self.C_local[np.sort(first)], remap[index.ravel()]
+        reps, index = group_identical(self.C_local)
+        return self.C_local[reps], index
 
 
 def triangular_memberships(values, points):

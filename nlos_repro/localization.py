@@ -29,7 +29,7 @@ from .estimators.particle import HybridParticleFIRFilter, RegularizedParticleFil
 from .fuzzy import TSModel
 from .lmi.theorem1 import Theorem1Result, design_theorem1
 from .scenario import Scenario
-from .smoothing import extrapolation_error
+from .smoothing import extrapolation_error, lagged_stack
 
 __all__ = [
     "FilterDesign",
@@ -120,11 +120,7 @@ def true_augmented_state(cfg: SectionV, system: FilterSystem, sc: Scenario):
     out = np.zeros((R, T1, system.n_states))
     out[:, :, system.pose_slice] = sc.states
     if system.d is not None:
-        s = sc.sensor_bias
-        for lag in range(system.d + 1):
-            shifted = np.zeros_like(s)
-            shifted[lag:] = s[: T1 - lag]
-            out[:, :, 3 * lag : 3 * lag + 3] = shifted
+        out[:, :, system.bias_slice] = lagged_stack(sc.sensor_bias, system.d)
     return out
 
 
@@ -142,10 +138,8 @@ def error_disturbances(cfg: SectionV, system: FilterSystem, sc: Scenario):
     R, T1, _ = sc.states.shape
     parts = []
     if system.d is not None:
-        d = system.d
-        padded = np.vstack([np.zeros((d, 3)), sc.sensor_bias])
         s_tilde = np.zeros((T1, 3))
-        s_tilde[: T1 - 1] = extrapolation_error(padded, cfg.a)  # s~(t+1) for t = 0..T-1
+        s_tilde[: T1 - 1] = extrapolation_error(sc.sensor_bias, cfg.a, zero_history=True)  # s~(t+1), t = 0..T-1
         parts.append(np.broadcast_to(s_tilde, (R, T1, 3)))
     v = np.zeros((R, T1, 3))
     v[:, : T1 - 1] = sc.disturbance

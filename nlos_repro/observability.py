@@ -12,15 +12,16 @@ TDOAs, for every rule. No filter gain can move that mode, so Theorem 1 with a we
 these states is infeasible.
 
 Ranks use the singular values with the tolerance ``tol * max(1, sigma_max)``
-(default ``tol = 1e-9``), stated in every result.
+(default ``tol = 1e-9``, :data:`repro_core.linsys.RANK_TOL`), stated in every result. The
+PBH tests themselves are :func:`repro_core.linsys.pbh_modes`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pandas as pd
+from repro_core import linsys
+from repro_core.linsys import RANK_TOL, PBHMode
 
 from .augmented import FilterSystem, TrackingSystem
 
@@ -35,39 +36,11 @@ __all__ = [
     "RANK_TOL",
 ]
 
-#: Relative tolerance of every rank decision in this module.
-RANK_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class PBHMode:
-    """PBH rank test at one eigenvalue.
-
-    Attributes
-    ----------
-    eigenvalue : complex
-        The eigenvalue z of A.
-    rank : int
-        rank [zI - A; C].
-    n : int
-        State dimension (full rank).
-    sigma_min : float
-        Smallest singular value of [zI - A; C] (distance to unobservability at z).
-    """
-
-    eigenvalue: complex
-    rank: int
-    n: int
-    sigma_min: float
-
-    @property
-    def observable(self) -> bool:
-        """True when the rank is full."""
-        return self.rank == self.n
-
 
 def pbh_modes(A, C, *, tol=RANK_TOL):
     """PBH test of (A, C) at every distinct eigenvalue of A.
+
+    :func:`repro_core.linsys.pbh_modes` for observability.
 
     Parameters
     ----------
@@ -78,22 +51,10 @@ def pbh_modes(A, C, *, tol=RANK_TOL):
 
     Returns
     -------
-    list of PBHMode
+    list of repro_core.linsys.PBHMode
         One per distinct eigenvalue (eigenvalues closer than ``1e-7`` are merged).
     """
-    A = np.asarray(A, dtype=float)
-    C = np.asarray(C, dtype=float)
-    if A.ndim != 2 or A.shape[0] != A.shape[1]:
-        raise ValueError(f"A: expected a square matrix, got shape {A.shape}")
-    if C.ndim != 2 or C.shape[1] != A.shape[0]:
-        raise ValueError(f"C: expected shape (p, {A.shape[0]}), got {C.shape}")
-    n = A.shape[0]
-    modes = []
-    for z in _distinct(np.linalg.eigvals(A)):
-        M = np.vstack([z * np.eye(n) - A, C])
-        rank, smin = _rank(M, tol)
-        modes.append(PBHMode(complex(z), rank, n, smin))
-    return modes
+    return linsys.pbh_modes(A, C, kind="observability", tol=tol, cluster_atol=1e-7)
 
 
 def unobservable_modes(A, C, *, tol=RANK_TOL):
@@ -101,10 +62,10 @@ def unobservable_modes(A, C, *, tol=RANK_TOL):
 
     Returns
     -------
-    list of PBHMode
+    list of repro_core.linsys.PBHMode
         Empty when (A, C) is observable.
     """
-    return [m for m in pbh_modes(A, C, tol=tol) if not m.observable]
+    return linsys.unobservable_modes(A, C, tol=tol, cluster_atol=1e-7)
 
 
 def unobservable_direction(A, C, z):
@@ -156,8 +117,7 @@ def margin_vs_scale(cfg, scales, *, ts=None):
     for scale in np.asarray(scales, dtype=float):
         c = replace(cfg, coefficient_scale=float(scale))
         fs, tr = filter_system(c, ts), tracking_system(c, ts)
-        _, rules = ts.distinct_output_matrices()
-        firsts = sorted(set(np.unique(rules, return_index=True)[1].tolist()))
+        firsts, _ = linsys.group_identical(ts.C_local)
         out["(11) filter"].append(min(m.sigma_min for k in firsts for m in pbh_modes(fs.A_bar, fs.C_bar[k])))
         out["(26) tracking"].append(min(m.sigma_min for k in range(ts.n_rules)
                                         for m in pbh_modes(tr.A_bar[k], tr.C_bar[k])))

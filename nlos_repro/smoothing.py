@@ -21,6 +21,9 @@ z^{d+1} - a_0 z^d - ... - a_d vanishes at z = 1), which collides with the eigenv
 the pose block and violates Lemma 1; for non-negative coefficients the spectral radius is
 below 1 exactly when sum a_i < 1.
 
+:func:`lagged_stack` builds the true S(t) of (8) (and F(t) of (25)) from samples of the
+signal, :func:`extrapolation_error` the s~(t+1) of (7) that drives it.
+
 The companion matrices are lambdified from the symbolic construction
 :func:`smoothing_expr`, which is also what the model notebook displays.
 """
@@ -37,6 +40,7 @@ __all__ = [
     "companion_matrices",
     "validate_coefficients",
     "extrapolation_error",
+    "lagged_stack",
     "spectral_radius",
 ]
 
@@ -143,7 +147,7 @@ def validate_coefficients(coeffs, *, name="coefficients"):
     return arr
 
 
-def extrapolation_error(signal, coeffs):
+def extrapolation_error(signal, coeffs, *, zero_history=False):
     """Extrapolation error s~(t+1) = s(t+1) - sum_i a_i s(t-i) of (7).
 
     Parameters
@@ -152,22 +156,58 @@ def extrapolation_error(signal, coeffs):
         Bias samples s(0), ..., s(T-1).
     coeffs : sequence of float
         a_0, ..., a_d.
+    zero_history : bool, optional
+        False (default): only the times where all lags exist. True: the samples before
+        t = 0 are zero (the convention of the stacked states :func:`lagged_stack`, whose
+        lags before t = 0 are zero), so every t = 0, ..., T-2 has an error.
 
     Returns
     -------
-    numpy.ndarray, shape (T-d-1, m)
-        s~(t+1) for t = d, ..., T-2 (the times where all lags exist).
+    numpy.ndarray
+        Shape (T-d-1, m): s~(t+1) for t = d, ..., T-2; with ``zero_history`` shape
+        (T-1, m): s~(t+1) for t = 0, ..., T-2.
     """
     signal = np.asarray(signal, dtype=float)
     if signal.ndim != 2:
         raise ValueError(f"signal: expected shape (T, m), got {signal.shape}")
     coeffs = validate_coefficients(coeffs)
     d = coeffs.size - 1
+    if zero_history:
+        signal = np.vstack([np.zeros((d, signal.shape[1])), signal])
     T = signal.shape[0]
     if T < d + 2:
         raise ValueError(f"signal: need at least d+2 = {d + 2} samples, got {T}")
     prediction = sum(coeffs[i] * signal[d - i : T - 1 - i] for i in range(d + 1))
     return signal[d + 1 :] - prediction
+
+
+def lagged_stack(signal, order):
+    """The stacked bias state S(t) = [s(t); s(t-1); ...; s(t-d)] of (8) (and F(t) of (25)).
+
+    The true value of the smoothing-model states in the augmented systems (11) and (26),
+    with the samples before t = 0 taken as zero.
+
+    Parameters
+    ----------
+    signal : array_like, shape (..., T, m)
+        s(0), ..., s(T-1); leading axes (e.g. Monte Carlo runs) are kept.
+    order : int
+        d, the number of lags.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., T, m (d+1))
+        Row t is [s(t), s(t-1), ..., s(t-d)].
+    """
+    signal = np.asarray(signal, dtype=float)
+    if signal.ndim < 2:
+        raise ValueError(f"signal: expected shape (..., T, m), got {signal.shape}")
+    d, m = _check_order(order, signal.shape[-1])
+    T = signal.shape[-2]
+    out = np.zeros((*signal.shape[:-1], m * (d + 1)))
+    for k in range(min(d + 1, T)):
+        out[..., k:, k * m : (k + 1) * m] = signal[..., : T - k, :]
+    return out
 
 
 def spectral_radius(A):

@@ -105,12 +105,15 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
         model, filtered) and the particle filter (pose model, filtered), and the verdict on
         the paper's 0.2874.
     """
-    from .fuzzy import build_ts_model
-    from .localization import design_filters, run_baselines, run_hinf
     from repro_core.stats import t_interval
 
+    from .fuzzy import build_ts_model
+    from .localization import design_filters, run_baselines, run_hinf
     from .metrics import average_localization_error
+    from .paper import CLAIMS
     from .scenario import simulate_localization
+
+    paper_value = CLAIMS["avgerr_proposed"].value
 
     cfg = dataclasses.replace(SectionV(), **changes)
     ts = build_ts_model(cfg)
@@ -125,7 +128,7 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
     pf = t_interval(average_localization_error(sc.states, base[("PF", "pose")].states))
     return {"choice": choice, "label": label, "rho": design.result.rho, "verified": design.result.verification.passed,
             "proposed": prop.as_dict(), "ekf": ekf.as_dict(), "pf": pf.as_dict(), "pf_particles": particles,
-            "verdict_0.2874": "reproduced" if prop.low <= 0.2874 <= prop.high else "not reproduced",
+            "verdict_0.2874": "reproduced" if prop.low <= paper_value <= prop.high else "not reproduced",
             "verdict_90pct": "reproduced" if prop.mean <= 0.2 * pf.mean else "not reproduced"}
 
 

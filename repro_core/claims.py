@@ -46,6 +46,7 @@ __all__ = [
     "not_reproducible_as_stated",
     "check_row",
     "overall_verdict",
+    "claims_frame",
 ]
 
 #: The verdict categories, with what each one asserts.
@@ -426,6 +427,16 @@ def overall_verdict(rows) -> dict:
     else:
         label = "[¬Re]"
     return {"label": label, "n": len(rows), "counts": {c: n for c, n in counts.items() if n}}
+
+
+def claims_frame(claim_list):
+    """The claims as a pandas table for a notebook: category, our value, closest reading, reason."""
+    import pandas as pd
+
+    return pd.DataFrame([{"claim": c.paper.claim, "paper": c.paper.printed, "ours": c.ours,
+                          "verdict": c.verdict.category,
+                          "closest reading": "" if c.verdict.closest is None else c.verdict.closest.label,
+                          "readings tried": len(c.readings), "reason": c.verdict.reason} for c in claim_list])
 
 
 # ----------------------------------------------------------------------------- private

@@ -33,7 +33,7 @@ from .montecarlo import MonteCarloResult
 from .paper import CRITERIA, PAPER_TABLES, claim
 from .tables import error_tables, table1
 
-__all__ = ["verdicts", "claims", "claims_frame"]
+__all__ = ["verdicts", "claims"]
 
 _SANFIS_READINGS = (("SANFIS", "Simpson 1/3 (the paper's SANFIS)"), ("trapezoid", "trapezoid rule"),
                     ("simpson38", "Simpson 3/8 rule"))
@@ -118,16 +118,6 @@ def claims(payload, *, page, cell_tag):
             out.append(_error_claim(table, key, entry, page, cell_tag))
     out += _table1_claims(payload, page, cell_tag)
     return out
-
-
-def claims_frame(claim_list):
-    """The claims as a table for the notebook (category, our value, closest reading, reason)."""
-    import pandas as pd
-
-    return pd.DataFrame([{"claim": c.paper.claim, "paper": c.paper.printed, "ours": c.ours,
-                          "verdict": c.verdict.category,
-                          "closest reading": "" if c.verdict.closest is None else c.verdict.closest.label,
-                          "readings tried": len(c.readings), "reason": c.verdict.reason} for c in claim_list])
 
 
 # ----------------------------------------------------------------------------- private

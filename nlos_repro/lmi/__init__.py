@@ -1,8 +1,10 @@
 """LMI designs of the paper and their independent verification.
 
-:mod:`~nlos_repro.lmi.theorem1` (22)-(23), :mod:`~nlos_repro.lmi.verify` (eigenvalue checks of
-the assembled blocks, error classes), :mod:`~nlos_repro.lmi.solvers` (measured solver order
-with fallback).
+:mod:`~nlos_repro.lmi.theorem1` (22)-(23), :mod:`~nlos_repro.lmi.theorem2` (the two-step
+design (46)-(56) and the check of (43)), :mod:`~nlos_repro.lmi.verify` (eigenvalue checks of
+the assembled blocks of (22), PBH diagnostics, error classes), :mod:`~nlos_repro.lmi.checks`
+(input validation), :mod:`~nlos_repro.lmi.solvers` (measured solver order with fallback).
+Every check returns a :class:`repro_core.linsys.VerificationReport`.
 """
 
 from .solvers import DEFAULT_ORDER, SolveOutcome, SolverAttempt, available_solvers, solve_sdp
@@ -12,14 +14,13 @@ from .verify import (
     LMIInfeasibleError,
     LMISolverError,
     LMIVerificationError,
-    VerificationReport,
-    unobservable_modes,
+    rule_unobservable_modes,
     verify_theorem1,
 )
 
 __all__ = [
     "DEFAULT_ORDER", "SolveOutcome", "SolverAttempt", "available_solvers", "solve_sdp",
     "Theorem1Result", "design_theorem1", "rho_lower_bound",
-    "LMIError", "LMIInfeasibleError", "LMISolverError", "LMIVerificationError", "VerificationReport",
-    "unobservable_modes", "verify_theorem1",
+    "LMIError", "LMIInfeasibleError", "LMISolverError", "LMIVerificationError",
+    "rule_unobservable_modes", "verify_theorem1",
 ]

@@ -157,11 +157,6 @@ class SolveOutcome:
         """True if some attempt was accepted."""
         return self.solver is not None
 
-    @property
-    def infeasible_reported(self) -> bool:
-        """True if some solver reported the problem infeasible."""
-        return any(a.status in INFEASIBLE_STATUSES for a in self.attempts)
-
 
 def available_solvers(order: Iterable[str] | None = None) -> tuple[str, ...]:
     """Installed cvxpy solvers, in fallback order.

@@ -29,18 +29,16 @@ from typing import Any, Sequence
 import cvxpy as cp
 import numpy as np
 
+from repro_core.linsys import VerificationReport, group_identical
+
+from .checks import check_pairs, check_tol, validate_system
 from .solvers import SolverAttempt, solve_sdp
 from .verify import (
     DEFAULT_RTOL,
     LMIInfeasibleError,
     LMISolverError,
     LMIVerificationError,
-    VerificationReport,
-    _check_pairs,
-    _check_tol,
-    _group_identical,
-    _validate_system,
-    unobservable_modes,
+    rule_unobservable_modes,
     verify_theorem1,
 )
 
@@ -95,7 +93,7 @@ class Theorem1Result:
     rho_lower_bound : float
         ``lambda_max(H^T Q H)``, a bound every feasible rho satisfies
         (:func:`rho_lower_bound`).
-    verification : VerificationReport
+    verification : repro_core.linsys.VerificationReport
         Independent check of (22) over all original pairs.
     attempts : tuple of SolverAttempt
         Every solver call made.
@@ -216,7 +214,7 @@ def design_theorem1(
         Impose ``Phi <= -lmi_margin I`` instead of ``Phi <= 0``.
     precheck : bool, default True
         Before solving, look for an eigenvalue z of A_bar that some C_j cannot
-        observe (:func:`~nlos_repro.lmi.verify.unobservable_modes`) with
+        observe (:func:`~nlos_repro.lmi.verify.rule_unobservable_modes`) with
         ``|z| > 1``, or ``|z| = 1`` and Q weighting it.  Such a mode proves (22)
         infeasible (for the (j, j) block, (70) gives
         ``x^H Q x + (|z|^2 - 1) x^H P x <= 0``), and
@@ -267,16 +265,16 @@ def design_theorem1(
     (with "identical" meaning identical (A_i, H_i, C_i)); this function
     requires them common, as in (11).
     """
-    A, H, Cs, Qm = _validate_system(A_bar, H_bar, C_bars, Q)
-    pairs = _check_pairs(pairs)
-    tol = _check_tol(tol, "tol")
+    A, H, Cs, Qm = validate_system(A_bar, H_bar, C_bars, Q)
+    pairs = check_pairs(pairs)
+    tol = check_tol(tol, "tol")
     level = _check_share(share_gains)
     p_margin = _check_nonneg(p_margin, "p_margin")
     lmi_margin = _check_nonneg(lmi_margin, "lmi_margin")
     solver_list = _check_solver(solver)
     n, nv, nz, J = A.shape[0], H.shape[1], Cs[0].shape[0], len(Cs)
 
-    modes = unobservable_modes(A, Cs, Qm)
+    modes = rule_unobservable_modes(A, Cs, Qm)
     q_scale = float(np.max(np.abs(Qm)))
     blocking = [m for m in modes if m.blocks_theorem1(q_scale)]
     if precheck and blocking:
@@ -293,7 +291,7 @@ def design_theorem1(
         )
 
     t0 = time.perf_counter()
-    reps, group = _group_identical(Cs)
+    reps, group = group_identical(Cs)
     if level == "auto":
         level = "common" if pairs == "all" else "output"
     if level == "common":

@@ -50,14 +50,14 @@ from typing import Any, Sequence
 import cvxpy as cp
 import numpy as np
 import scipy.linalg
+from repro_core.linsys import VerificationReport, block_report
 
 from .solvers import solve_sdp
-from .verify import DEFAULT_RTOL, LMIInfeasibleError, LMISolverError, LMIVerificationError
+from .verify import DEFAULT_RTOL, LMIInfeasibleError, LMIVerificationError
 
 __all__ = [
     "Step1Result",
     "Step2Result",
-    "BlockReport",
     "ClosedLoop",
     "design_step1",
     "verify_step1",
@@ -75,57 +75,6 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class BlockReport:
-    """Outcome of an eigenvalue check of a family of symmetric blocks (must be <= 0).
-
-    Attributes
-    ----------
-    passed : bool
-        Every block within tolerance and the Lyapunov matrices positive definite.
-    worst_index : int
-        Index (into the family) of the block with the largest relative violation.
-    worst_label : Any
-        Label of that block (e.g. the rule combination).
-    worst_eig : float
-        Its largest eigenvalue.
-    worst_rel : float
-        ``worst_eig / max(1, ||block||_2)``.
-    threshold : float
-        ``rtol * max(1, ||block||_2)`` at the worst block.
-    rtol : float
-        Relative tolerance.
-    n_blocks : int
-        Number of blocks checked.
-    min_eig_P : float
-        Smallest eigenvalue of the (block-diagonal) Lyapunov matrix.
-    block_max_eig : numpy.ndarray
-        Largest eigenvalue of every block.
-    message : str
-    """
-
-    passed: bool
-    worst_index: int
-    worst_label: Any
-    worst_eig: float
-    worst_rel: float
-    threshold: float
-    rtol: float
-    n_blocks: int
-    min_eig_P: float
-    block_max_eig: np.ndarray = field(repr=False, compare=False)
-    message: str = ""
-
-    def as_dict(self) -> dict:
-        """Plain dict for results files."""
-        return {
-            "passed": self.passed, "worst_label": _jsonable_label(self.worst_label),
-            "worst_eig": self.worst_eig, "worst_rel": self.worst_rel, "threshold": self.threshold,
-            "rtol": self.rtol, "n_blocks": self.n_blocks, "min_eig_P": self.min_eig_P,
-            "message": self.message,
-        }
-
-
-@dataclass(frozen=True)
 class Step1Result:
     """Step 1 (49): W1, Y_j, K_j = Y_j W1^{-1}, P1 = W1^{-1}, with diagnostics.
 
@@ -139,8 +88,8 @@ class Step1Result:
         One per gain (controller rule).
     min_eig_W1, cond_W1 : float
         Smallest eigenvalue and condition number of W1 (the collapse diagnostic).
-    verification : BlockReport or None
-        Check of (46) (with ``lam``) from P1 and K_j.
+    verification : repro_core.linsys.VerificationReport or None
+        Check of (46) (with ``lam``) from P1 and K_j; labels are the pairs (i, j).
     lam : float
     solve_time : float
     attempts : tuple
@@ -154,7 +103,7 @@ class Step1Result:
     K: tuple = field(repr=False)
     min_eig_W1: float
     cond_W1: float
-    verification: BlockReport | None = field(repr=False)
+    verification: VerificationReport | None = field(repr=False)
     lam: float = 1.0
     solve_time: float = 0.0
     attempts: tuple = field(repr=False, default=())
@@ -224,7 +173,7 @@ def step1_block(A, B, K, P1, Q1, R, lam=1.0) -> np.ndarray:
     return 0.5 * (M + M.T)
 
 
-def verify_step1(A_list, B_list, K_list, P1, Q1, R, pairs, *, lam=1.0, rtol=DEFAULT_RTOL) -> BlockReport:
+def verify_step1(A_list, B_list, K_list, P1, Q1, R, pairs, *, lam=1.0, rtol=DEFAULT_RTOL) -> VerificationReport:
     """Check (46) for every pair (i, j) from P1 and K_j (not from the solver's W1, Y_j).
 
     Parameters
@@ -242,11 +191,14 @@ def verify_step1(A_list, B_list, K_list, P1, Q1, R, pairs, *, lam=1.0, rtol=DEFA
 
     Returns
     -------
-    BlockReport
+    repro_core.linsys.VerificationReport
+        One block per pair, labelled (i, j).
     """
     P1 = _sym(_mat(P1, "P1"), "P1")
     blocks = np.stack([step1_block(A_list[i], B_list[i], K_list[j], P1, Q1, R, lam) for i, j in pairs])
-    return _report(blocks, list(pairs), np.linalg.eigvalsh(P1)[0], rtol, "(46)")
+    ev = np.linalg.eigvalsh(blocks)
+    return block_report(ev[:, -1], np.maximum(1.0, np.abs(ev).max(axis=1)), list(pairs),
+                        float(np.linalg.eigvalsh(P1)[0]), rtol, "(46)")
 
 
 def design_step1(A_list, B_list, Q1, R, pairs, *, n_gains=None, lam=1.0, w_floor=0.0,
@@ -370,7 +322,7 @@ def design_step1(A_list, B_list, Q1, R, pairs, *, n_gains=None, lam=1.0, w_floor
                + (report.message if report is not None else "W1 is singular, P1 = W1^-1 does not exist"))
         if report is None:
             raise LMIInfeasibleError(msg, attempts=outcome.attempts)
-        raise LMIVerificationError(msg, report=_as_verification_shim(report), attempts=outcome.attempts)
+        raise LMIVerificationError(msg, report=report, attempts=outcome.attempts)
     return res
 
 
@@ -415,7 +367,7 @@ def theorem2_block(A_cl, H_cl, P_bar, Q_bar, F, R, rho) -> np.ndarray:
 
 
 def verify_theorem2(loops: Sequence[ClosedLoop], P_blocks, Q_bar, R, rho, *, rtol=DEFAULT_RTOL,
-                    chunk=256) -> BlockReport:
+                    chunk=256) -> VerificationReport:
     """Check (43) with ``P_bar = diag(P_blocks)`` for every closed-loop combination.
 
     Parameters
@@ -428,10 +380,14 @@ def verify_theorem2(loops: Sequence[ClosedLoop], P_blocks, Q_bar, R, rho, *, rto
     rho : float
     rtol : float
         A block passes if ``lambda_max <= rtol * max(1, ||block||_2)``.
+    chunk : int
+        Blocks whose eigenvalues are computed in one call.
 
     Returns
     -------
-    BlockReport
+    repro_core.linsys.VerificationReport
+        One block per loop, labelled with the loop's ``label``; ``min_eig_P`` is the
+        smallest eigenvalue over the P_blocks.
     """
     if not loops:
         raise ValueError("loops: need at least one closed-loop combination")
@@ -454,7 +410,7 @@ def verify_theorem2(loops: Sequence[ClosedLoop], P_blocks, Q_bar, R, rho, *, rto
         ev = np.linalg.eigvalsh(mats)
         lam[s : s + len(part)] = ev[:, -1]
         scale[s : s + len(part)] = np.maximum(1.0, np.abs(ev).max(axis=1))
-    return _report_from(lam, scale, [lp.label for lp in loops], min_eig_P, rtol, "(43)")
+    return block_report(lam, scale, [lp.label for lp in loops], min_eig_P, rtol, "(43)")
 
 
 # ----------------------------------------------------------------------------- step 2
@@ -603,7 +559,7 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
             return False, "no point", None
         P3_ = 0.5 * (P3.value + P3.value.T)
         if np.linalg.eigvalsh(P3_)[0] <= 0:
-            return False, "P3 not positive definite", None
+            return False, "P3 not positive definite", _p3_report(P3_)
         L_ = [np.linalg.solve(P3_, np.asarray(mm.value, float)) for mm in M]
         return accept(L_, 0.5 * (P2.value + P2.value.T), P3_, float(rho.value))
 
@@ -613,8 +569,9 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
     if not outcome.success and accept is not None and any(a.status in ("optimal", "optimal_inaccurate")
                                                            for a in outcome.attempts):
         bad = [a for a in outcome.attempts if a.status in ("optimal", "optimal_inaccurate")][-1]
+        report = bad.payload if isinstance(bad.payload, VerificationReport) else _no_point_report(bad.reason)
         raise LMIVerificationError(f"Step 2: {bad.solver} said {bad.status!r} but the point fails the check: "
-                                   f"{bad.reason}", report=_shim(float("nan")), attempts=outcome.attempts)
+                                   f"{bad.reason}", report=report, attempts=outcome.attempts)
     if not outcome.success or P3.value is None:
         raise LMIInfeasibleError(
             f"Step 2 ({'(53)-(55)' if method == 'paper' else '(43) in Schur form'}): no solver returned a "
@@ -623,7 +580,7 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
     if np.linalg.eigvalsh(P3v)[0] <= 0:
         raise LMIVerificationError(
             f"Step 2: solver returned P3 with smallest eigenvalue {np.linalg.eigvalsh(P3v)[0]:.3e} <= 0",
-            report=_shim(np.linalg.eigvalsh(P3v)[0]), attempts=outcome.attempts)
+            report=_p3_report(P3v), attempts=outcome.attempts)
     Mv = tuple(np.asarray(mm.value, float) for mm in M)
     Lv = tuple(np.linalg.solve(P3v, mm) for mm in Mv)
     return Step2Result(
@@ -645,42 +602,15 @@ def matrix_conditioning(W) -> float:
     return float(ev[-1] / ev[0])
 
 
-def _report(blocks, labels, min_eig_P, rtol, what):
-    ev = np.linalg.eigvalsh(blocks)
-    return _report_from(ev[:, -1], np.maximum(1.0, np.abs(ev).max(axis=1)), labels, float(min_eig_P), rtol, what)
+def _p3_report(P3, rtol=DEFAULT_RTOL) -> VerificationReport:
+    """The check P3 > 0 of (44) as a one-block report (block -P3 must be <= 0)."""
+    ev = np.linalg.eigvalsh(P3)
+    return block_report([-ev[0]], [np.abs(ev).max()], ["P3"], float(ev[0]), rtol, "P3 > 0 (44)")
 
 
-def _report_from(lam, scale, labels, min_eig_P, rtol, what):
-    rel = lam / scale
-    k = int(np.argmax(rel))
-    ok_blocks = bool(rel[k] <= rtol)
-    ok_P = min_eig_P > 0
-    passed = ok_blocks and ok_P
-    msg = (f"{'passed' if passed else 'FAILED'}: {len(lam)} blocks of {what}; worst at {labels[k]} with "
-           f"lambda_max = {lam[k]:.3e} ({'<=' if ok_blocks else '>'} threshold {rtol * scale[k]:.3e} = "
-           f"{rtol:g} * max(1, ||block||)); min eig(P) = {min_eig_P:.3e}{'' if ok_P else ' (not > 0)'}")
-    return BlockReport(passed, k, labels[k], float(lam[k]), float(rel[k]), float(rtol * scale[k]), float(rtol),
-                       len(lam), float(min_eig_P), lam, msg)
-
-
-class _shim:
-    """Minimal stand-in for VerificationReport (worst_pair / worst_eig) in error objects."""
-
-    def __init__(self, eig, pair=None):
-        self.worst_pair = pair
-        self.worst_eig = float(eig)
-
-
-def _as_verification_shim(report: BlockReport):
-    return _shim(report.worst_eig, report.worst_label)
-
-
-def _jsonable_label(label):
-    if isinstance(label, tuple | list):
-        return [_jsonable_label(x) for x in label]
-    if isinstance(label, np.integer):
-        return int(label)
-    return label
+def _no_point_report(reason, rtol=DEFAULT_RTOL) -> VerificationReport:
+    """A failed report for a solver status without a checkable point."""
+    return block_report([np.nan], [1.0], [reason or "no point"], float("nan"), rtol, "Step 2 (no checkable point)")
 
 
 def _solver_list(solver):

@@ -37,6 +37,9 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+from repro_core.linsys import VerificationReport, block_report, group_identical
+
+from .checks import as_matrix, as_matrix_list, check_pairs, check_rho, check_tol, check_weight, validate_system
 
 __all__ = [
     "DEFAULT_RTOL",
@@ -44,17 +47,14 @@ __all__ = [
     "LMIInfeasibleError",
     "LMIVerificationError",
     "LMISolverError",
-    "VerificationReport",
     "UnobservableMode",
     "theorem1_block",
     "verify_theorem1",
-    "unobservable_modes",
+    "rule_unobservable_modes",
 ]
 
 #: Default relative tolerance of :func:`verify_theorem1` (see the module docstring).
 DEFAULT_RTOL = 1e-7
-
-_PAIRS = ("all", "relaxed")
 
 
 class LMIError(RuntimeError):
@@ -67,7 +67,7 @@ class LMIInfeasibleError(LMIError):
     Attributes
     ----------
     modes : tuple of UnobservableMode
-        Unobservable modes of (A_bar, C_j) found by :func:`unobservable_modes`.
+        Unobservable modes of (A_bar, C_j) found by :func:`rule_unobservable_modes`.
     pair : tuple of int or None
         A rule pair (i, j) whose LMI provably cannot hold, if known.
     eigenvalue : complex or None
@@ -89,10 +89,10 @@ class LMIVerificationError(LMIError):
 
     Attributes
     ----------
-    report : VerificationReport
+    report : repro_core.linsys.VerificationReport
         Report of the best point returned (smallest relative violation).
-    pair : tuple of int
-        The worst rule pair (i, j) of that point.
+    pair : Any
+        Label of its worst block (the rule pair (i, j) for Theorem 1).
     eigenvalue : float
         The largest eigenvalue of that pair's block.
     attempts : tuple
@@ -114,55 +114,6 @@ class LMISolverError(LMIError):
         super().__init__(message)
         self.modes = tuple(modes)
         self.attempts = tuple(attempts)
-
-
-@dataclass(frozen=True)
-class VerificationReport:
-    """Outcome of :func:`verify_theorem1`.
-
-    Attributes
-    ----------
-    passed : bool
-        All blocks within tolerance, P > 0 and rho > 0.
-    pairs : str
-        ``"all"`` (blocks Phi_ij, all i, j) or ``"relaxed"`` (Phi_ii and
-        Phi_ij + Phi_ji, i < j).
-    worst_pair : tuple of int
-        Rule pair (i, j) (0-based, original rule numbering) with the largest
-        relative violation ``lambda_max / max(1, ||block||)``.
-    worst_eig : float
-        ``lambda_max`` of that block.
-    worst_rel : float
-        ``worst_eig / max(1, ||block||_2)``.
-    threshold : float
-        Absolute threshold at the worst pair, ``rtol * max(1, ||block||_2)``.
-    min_eig_P : float
-        Smallest eigenvalue of (P + P^T)/2.
-    rho : float
-        The attenuation level checked.
-    rtol : float
-        Relative tolerance used.
-    n_blocks : int
-        Number of blocks checked.
-    block_max_eig : numpy.ndarray
-        J x J array of ``lambda_max`` per pair (``nan`` where no block exists,
-        i.e. below the diagonal for ``"relaxed"``).
-    message : str
-        Human-readable summary.
-    """
-
-    passed: bool
-    pairs: str
-    worst_pair: tuple[int, int]
-    worst_eig: float
-    worst_rel: float
-    threshold: float
-    min_eig_P: float
-    rho: float
-    rtol: float
-    n_blocks: int
-    block_max_eig: np.ndarray = field(repr=False, compare=False)
-    message: str = ""
 
 
 @dataclass(frozen=True)
@@ -323,7 +274,12 @@ def verify_theorem1(A_bar, H_bar, C_bars, Q, P, L, rho, pairs="all", tol=DEFAULT
 
     Returns
     -------
-    VerificationReport
+    repro_core.linsys.VerificationReport
+        Labels are the rule pairs (i, j) (0-based, original rule numbering):
+        ``worst_pair`` is the one with the largest relative violation
+        ``lambda_max / max(1, ||block||)``; ``block_max_eig`` is the J x J array of
+        ``lambda_max`` per pair (``nan`` where no block exists, i.e. below the diagonal
+        for ``"relaxed"``); ``rho`` and ``pairs`` are the ones checked.
 
     Raises
     ------
@@ -331,27 +287,26 @@ def verify_theorem1(A_bar, H_bar, C_bars, Q, P, L, rho, pairs="all", tol=DEFAULT
         On inconsistent dimensions, non-finite input, non-symmetric or non-PSD
         Q, non-symmetric P, or a bad ``pairs``/``tol``/``rho``.
     """
-    A, H, Cs, Qm = _validate_system(A_bar, H_bar, C_bars, Q)
+    A, H, Cs, Qm = validate_system(A_bar, H_bar, C_bars, Q)
     n, nz, J = A.shape[0], Cs[0].shape[0], len(Cs)
-    pairs = _check_pairs(pairs)
-    rtol = _check_tol(tol, "tol")
-    Pm = _as_matrix(P, "P", shape=(n, n))
+    pairs = check_pairs(pairs)
+    rtol = check_tol(tol, "tol")
+    Pm = as_matrix(P, "P", shape=(n, n))
     asym = np.max(np.abs(Pm - Pm.T))
     if asym > 1e-9 * max(1.0, np.max(np.abs(Pm))):
         raise ValueError(f"P: must be symmetric (max |P - P^T| = {asym:.3g})")
     Pm = 0.5 * (Pm + Pm.T)
-    rho = _check_rho(rho)
+    rho = check_rho(rho)
     if isinstance(L, np.ndarray) and L.ndim == 2:
         raise ValueError("L: must be a sequence of J gain matrices (one per rule), got one 2-D array")
     Ls = list(L) if not isinstance(L, np.ndarray) else [L[k] for k in range(L.shape[0])]
     if len(Ls) != J:
         raise ValueError(f"L: expected {J} gains (one per rule of C_bars), got {len(Ls)}")
-    Ls = [_as_matrix(Lk, f"L[{k}]", shape=(n, nz)) for k, Lk in enumerate(Ls)]
+    Ls = [as_matrix(Lk, f"L[{k}]", shape=(n, nz)) for k, Lk in enumerate(Ls)]
     Ys = [Pm @ Lk for Lk in Ls]
 
     min_eig_P = float(np.linalg.eigvalsh(Pm)[0])
     lam = np.full((J, J), np.nan)
-    rel = np.full((J, J), np.nan)
     scale = np.full((J, J), np.nan)
     cache: dict[tuple[int, int], np.ndarray] = {}
 
@@ -375,32 +330,14 @@ def verify_theorem1(A_bar, H_bar, C_bars, Q, P, L, rho, pairs="all", tol=DEFAULT
         s = np.maximum(1.0, np.max(np.abs(ev), axis=1))
         lam[i, js] = ev[:, -1]
         scale[i, js] = s
-        rel[i, js] = ev[:, -1] / s
-    k = int(np.nanargmax(rel))
-    wi, wj = divmod(k, J)
-    worst_eig = float(lam[wi, wj])
-    worst_rel = float(rel[wi, wj])
-    threshold = rtol * float(scale[wi, wj])
-    n_blocks = int(np.sum(~np.isnan(lam)))
-    ok_blocks = worst_rel <= rtol
-    ok_P = min_eig_P > 0.0
-    passed = bool(ok_blocks and ok_P)
-    what = "Phi_ij" if pairs == "all" or wi == wj else "Phi_ij + Phi_ji"
-    msg = (
-        f"{'passed' if passed else 'FAILED'}: {n_blocks} blocks ({pairs}); worst {what} at "
-        f"(i, j) = ({wi}, {wj}) with lambda_max = {worst_eig:.3e} "
-        f"({'<=' if ok_blocks else '>'} threshold {threshold:.3e} = {rtol:g} * "
-        f"max(1, ||block||)); min eig(P) = {min_eig_P:.3e}{'' if ok_P else ' (not > 0)'}; "
-        f"rho = {rho:.6g}"
-    )
-    return VerificationReport(
-        passed=passed, pairs=pairs, worst_pair=(wi, wj), worst_eig=worst_eig,
-        worst_rel=worst_rel, threshold=threshold, min_eig_P=min_eig_P, rho=rho,
-        rtol=rtol, n_blocks=n_blocks, block_max_eig=lam, message=msg,
-    )
+    done = ~np.isnan(lam)
+    labels = [(int(i), int(j)) for i, j in zip(*np.nonzero(done))]
+    what = "(22), all pairs Phi_ij" if pairs == "all" else "(22), relaxed pairs Phi_ii and Phi_ij + Phi_ji (i < j)"
+    return block_report(lam[done], scale[done], labels, min_eig_P, rtol, f"{what}, rho = {rho:.6g}",
+                        block_max_eig=lam, rho=rho, pairs=pairs)
 
 
-def unobservable_modes(A_bar, C_bars, Q=None, *, rtol=1e-8):
+def rule_unobservable_modes(A_bar, C_bars, Q=None, *, rtol=1e-8):
     """Eigenvalues of A_bar that are unobservable through some rule's C_j.
 
     PBH test: z in eig(A_bar) is unobservable for rule j if
@@ -422,21 +359,28 @@ def unobservable_modes(A_bar, C_bars, Q=None, *, rtol=1e-8):
     tuple of UnobservableMode
         Sorted by decreasing modulus; empty if every (A_bar, C_j) is observable.
 
+    See Also
+    --------
+    repro_core.linsys.unobservable_modes : the PBH test of a single pair (A, C). It is not
+        used here because this test needs the null space of each PBH matrix (for the Q
+        weight and the basis), clusters the eigenvalues relative to their size and tests
+        every distinct C_j at the same clustered eigenvalues.
+
     Examples
     --------
     With the paper's extrapolation coefficients (sum 1) the augmented system
     (11) has the eigenvalue 1 unobservable for every rule (see note 3 of the
-    reproduction README): ``unobservable_modes(A_bar, C_bars)[0].eigenvalue``
+    reproduction README): ``rule_unobservable_modes(A_bar, C_bars)[0].eigenvalue``
     is 1.
     """
-    A = _as_matrix(A_bar, "A_bar")
+    A = as_matrix(A_bar, "A_bar")
     n = A.shape[0]
     if A.shape != (n, n):
         raise ValueError(f"A_bar: must be square, got shape {A.shape}")
-    Cs = _as_matrix_list(C_bars, "C_bars", n)
-    Qm = None if Q is None else _check_Q(Q, n)
-    rtol = _check_tol(rtol, "rtol")
-    reps, group = _group_identical(Cs)
+    Cs = as_matrix_list(C_bars, "C_bars", n)
+    Qm = None if Q is None else check_weight(Q, n)
+    rtol = check_tol(rtol, "rtol")
+    reps, group = group_identical(Cs)
     eig = _cluster_eigenvalues(np.linalg.eigvals(A))
     modes = []
     for z in eig:
@@ -503,118 +447,3 @@ def _cluster_eigenvalues(ev: np.ndarray) -> list[complex]:
             c = complex(c.real, 0.0)
         res.append(c)
     return res
-
-
-def _group_identical(Cs: Sequence[np.ndarray]) -> tuple[list[int], np.ndarray]:
-    """Representatives (first occurrences) and group index of exactly equal matrices."""
-    reps: list[int] = []
-    group = np.empty(len(Cs), dtype=int)
-    for k, C in enumerate(Cs):
-        for g, r in enumerate(reps):
-            if Cs[r].shape == C.shape and np.array_equal(Cs[r], C):
-                group[k] = g
-                break
-        else:
-            group[k] = len(reps)
-            reps.append(k)
-    return reps, group
-
-
-def _as_matrix(x, name: str, shape: tuple[int, int] | None = None) -> np.ndarray:
-    try:
-        arr = np.asarray(x)
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"{name}: cannot be converted to an array ({exc})") from None
-    if np.iscomplexobj(arr):
-        raise ValueError(f"{name}: must be real, got a complex array")
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-        raise ValueError(f"{name}: must be a numeric array, got dtype {arr.dtype}")
-    arr = arr.astype(float)
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: must be a 2-D matrix, got {arr.ndim}-D array of shape {arr.shape}")
-    if arr.size == 0:
-        raise ValueError(f"{name}: must not be empty, got shape {arr.shape}")
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains NaN or infinite entries")
-    return arr
-
-
-def _as_matrix_list(C_bars, name: str, n: int) -> list[np.ndarray]:
-    if isinstance(C_bars, np.ndarray):
-        if C_bars.ndim == 2:
-            raise ValueError(f"{name}: must be a sequence of J output matrices, got one 2-D array "
-                             "(wrap it in a list for a single rule)")
-        if C_bars.ndim != 3:
-            raise ValueError(f"{name}: must be a sequence of 2-D matrices, got {C_bars.ndim}-D array")
-        items = [C_bars[k] for k in range(C_bars.shape[0])]
-    else:
-        try:
-            items = list(C_bars)
-        except TypeError:
-            raise ValueError(f"{name}: must be a sequence of output matrices, got "
-                             f"{type(C_bars).__name__}") from None
-    if not items:
-        raise ValueError(f"{name}: must contain at least one output matrix, got an empty sequence")
-    Cs = [_as_matrix(C, f"{name}[{k}]") for k, C in enumerate(items)]
-    nz = Cs[0].shape[0]
-    for k, C in enumerate(Cs):
-        if C.shape != (nz, n):
-            raise ValueError(f"{name}[{k}]: expected shape ({nz}, {n}) (nz rows like {name}[0], "
-                             f"n = A_bar.shape[0] columns), got {C.shape}")
-    return Cs
-
-
-def _check_Q(Q, n: int) -> np.ndarray:
-    Qm = _as_matrix(Q, "Q")
-    if Qm.shape != (n, n):
-        raise ValueError(f"Q: expected shape ({n}, {n}) like A_bar, got {Qm.shape}")
-    scale = max(1.0, float(np.max(np.abs(Qm))))
-    asym = float(np.max(np.abs(Qm - Qm.T)))
-    if asym > 1e-10 * scale:
-        raise ValueError(f"Q: must be symmetric (max |Q - Q^T| = {asym:.3g})")
-    Qm = 0.5 * (Qm + Qm.T)
-    lmin = float(np.linalg.eigvalsh(Qm)[0])
-    if lmin < -1e-10 * scale:
-        raise ValueError(f"Q: must be positive semidefinite (smallest eigenvalue {lmin:.3g})")
-    return Qm
-
-
-def _validate_system(A_bar, H_bar, C_bars, Q):
-    A = _as_matrix(A_bar, "A_bar")
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A_bar: must be square, got shape {A.shape}")
-    H = _as_matrix(H_bar, "H_bar")
-    if H.shape[0] != n:
-        raise ValueError(f"H_bar: expected {n} rows (n = A_bar.shape[0]), got shape {H.shape}")
-    Cs = _as_matrix_list(C_bars, "C_bars", n)
-    Qm = _check_Q(Q, n)
-    return A, H, Cs, Qm
-
-
-def _check_pairs(pairs) -> str:
-    if not isinstance(pairs, str) or pairs not in _PAIRS:
-        raise ValueError(f"pairs: must be one of {_PAIRS}, got {pairs!r}")
-    return pairs
-
-
-def _check_tol(tol, name: str) -> float:
-    try:
-        t = float(tol)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a positive float, got {tol!r}") from None
-    if not (np.isfinite(t) and 0.0 < t < 1.0):
-        raise ValueError(f"{name}: must be in (0, 1), got {tol!r}")
-    return t
-
-
-def _check_rho(rho) -> float:
-    try:
-        r = float(rho)
-    except (TypeError, ValueError):
-        raise ValueError(f"rho: must be a positive float, got {rho!r}") from None
-    if not (np.isfinite(r) and r > 0.0):
-        raise ValueError(f"rho: must be positive and finite, got {rho!r}")
-    return r

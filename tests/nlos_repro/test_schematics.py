@@ -1,4 +1,4 @@
-"""The schematic figures are drawn from the code objects (nlos_repro / teleop_sanfis schematics)."""
+"""The schematic figures are drawn from the code objects (nlos_repro.figures / teleop_sanfis.figures)."""
 
 import dataclasses
 
@@ -10,11 +10,11 @@ import pytest  # noqa: E402
 
 from nlos_repro.augmented import filter_system, tracking_system  # noqa: E402
 from nlos_repro.config import SectionV  # noqa: E402
-from nlos_repro.schematics import BLOCKS, fig2_block_diagram, fig2_dimensions  # noqa: E402
+from nlos_repro.figures.schematics import BLOCKS, fig2_block_diagram, fig2_dimensions  # noqa: E402
 from teleop_sanfis.anfis import ANFIS  # noqa: E402
 from teleop_sanfis.config import TeleopConfig  # noqa: E402
-from teleop_sanfis.schematics import (compensator_input_labels, fig1_path_following,  # noqa: E402
-                                      fig2_control_structure, fig3_network)
+from teleop_sanfis.figures.schematics import (compensator_input_labels, fig1_path_following,  # noqa: E402
+                                              fig2_control_structure, fig3_network)
 
 
 def _gids(fig, prefix):

@@ -68,6 +68,34 @@ def test_extrapolation_error_zero_on_model_signal():
     np.testing.assert_allclose(err, 0.0, atol=1e-12)
 
 
+def test_extrapolation_error_with_zero_history_starts_at_time_zero():
+    a = [0.5, 0.3, 0.1]
+    s = np.random.default_rng(2).normal(size=(10, 2))
+    err = smoothing.extrapolation_error(s, a, zero_history=True)
+    assert err.shape == (9, 2)
+    np.testing.assert_allclose(err[0], s[1] - a[0] * s[0])
+    np.testing.assert_allclose(err[1], s[2] - a[0] * s[1] - a[1] * s[0])
+    np.testing.assert_array_equal(err[2:], smoothing.extrapolation_error(s, a))
+
+
+def test_lagged_stack_is_the_state_of_8_with_zero_history():
+    s = np.random.default_rng(3).normal(size=(6, 3))
+    S = smoothing.lagged_stack(s, 2)
+    assert S.shape == (6, 9)
+    np.testing.assert_array_equal(S[:, :3], s)
+    np.testing.assert_array_equal(S[2:, 6:], s[:-2])
+    np.testing.assert_array_equal(S[:2, 6:], 0.0)
+    # (8) without innovation: S(t+1) = A_s S(t) + M_s s~(t+1) with s~ the extrapolation error
+    a = [0.5, 0.3, 0.1]
+    A, M = smoothing.companion_matrices(a, 3)
+    s_tilde = smoothing.extrapolation_error(s, a, zero_history=True)
+    np.testing.assert_allclose(S[1:], S[:-1] @ A.T + s_tilde @ M.T, atol=1e-12)
+    # leading (run) axes are kept; more lags than samples give zeros
+    runs = np.stack([s, 2 * s])
+    np.testing.assert_array_equal(smoothing.lagged_stack(runs, 2)[1], 2 * S)
+    assert np.all(smoothing.lagged_stack(s[:2], 3)[:, 6:] == 0.0)
+
+
 @pytest.mark.parametrize(
     "coeffs, match",
     [

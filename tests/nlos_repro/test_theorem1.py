@@ -14,10 +14,11 @@ from nlos_repro.lmi.theorem1 import design_theorem1, rho_lower_bound
 from nlos_repro.lmi.verify import (
     LMIInfeasibleError,
     LMIVerificationError,
+    rule_unobservable_modes,
     theorem1_block,
-    unobservable_modes,
     verify_theorem1,
 )
+from repro_core.linsys import VerificationReport
 
 HAVE_SDPA = "SDPA" in cp.installed_solvers()
 HAVE_SCS = "SCS" in cp.installed_solvers()
@@ -144,10 +145,27 @@ def test_perturbed_solutions_fail_verification(nlos15, nlos15_design):
     assert not neg_P.passed and neg_P.min_eig_P < 0
 
 
+def test_theorem1_report_names_the_worst_rule_pair_and_lays_out_every_pair(nlos15, nlos15_design):
+    A, H, Cs, Q = nlos15
+    r = nlos15_design
+    J = len(Cs)
+    full = verify_theorem1(A, H, Cs, Q, r.P, list(r.L), r.rho, "all")
+    relaxed = verify_theorem1(A, H, Cs, Q, r.P, list(r.L), r.rho, "relaxed")
+    for rep, pairs, n in ((full, "all", J * J), (relaxed, "relaxed", J * (J + 1) // 2)):
+        assert isinstance(rep, VerificationReport)
+        assert rep.pairs == pairs and rep.rho == r.rho and rep.n_blocks == n
+        assert rep.block_max_eig.shape == (J, J) and int(np.sum(~np.isnan(rep.block_max_eig))) == n
+        i, j = rep.worst_pair
+        assert rep.block_max_eig[i, j] == rep.worst_eig
+        assert rep.min_eig_P == pytest.approx(np.linalg.eigvalsh(r.P)[0])
+    assert np.isnan(relaxed.block_max_eig[1, 0]) and not np.isnan(relaxed.block_max_eig[0, 1])
+    assert r.verification.worst_pair == full.worst_pair
+
+
 def test_infeasible_when_bias_model_has_eigenvalue_one():
     """Paper's coefficients (sum 1): eigenvalue 1 unobservable, Q > 0 on it (note 3)."""
     A, H, Cs, Q = _nlos_example(np.array(PAPER_A))
-    modes = unobservable_modes(A, Cs, Q)
+    modes = rule_unobservable_modes(A, Cs, Q)
     assert len(modes) == 1
     m = modes[0]
     assert m.eigenvalue == pytest.approx(1.0)
@@ -173,7 +191,7 @@ def test_infeasible_reported_by_solver_names_the_mode():
 
 def test_scaled_coefficients_are_observable(nlos15):
     A, _, Cs, Q = nlos15
-    assert unobservable_modes(A, Cs, Q) == ()
+    assert rule_unobservable_modes(A, Cs, Q) == ()
 
 
 # ----------------------------------------------------------------------------- structure

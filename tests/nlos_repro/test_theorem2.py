@@ -1,7 +1,10 @@
 """Theorem 2: assembly of (41)/(43), the Step 1 LMI and the independent verification."""
 
+import json
+
 import numpy as np
 import pytest
+from repro_core.linsys import VerificationReport
 
 from nlos_repro.config import SectionV
 from nlos_repro.lmi.theorem2 import (
@@ -92,7 +95,7 @@ def test_as_stated_step1_is_detected_as_degenerate():
     out = tr.as_stated_step1(cfg, rules="one", solver="SDPA")
     s1 = out["step1"]
     assert not s1.ok  # whatever the status, (46) does not hold for P1 = W1^-1
-    assert out["uncontrollable"][0] and out["uncontrollable"][0][0][1] == pytest.approx(1.0)
+    assert out["uncontrollable"][0] and out["uncontrollable"][0][0].modulus == pytest.approx(1.0)
 
 
 @pytest.fixture(scope="module")
@@ -121,6 +124,23 @@ def test_verification_rejects_a_perturbed_design(small_design, what):
     else:
         rep = tr.verify_design(c, P=(c.P1, c.P2, 0.5 * c.P3))
     assert not rep.passed
+
+
+def test_a_perturbed_solution_fails_the_unified_check_with_its_worst_block_named(small_design):
+    c = small_design
+    ok = tr.verify_design(c)
+    bad = tr.verify_design(c, L=2.0 * c.L)
+    for rep in (ok, bad, c.verification, c.step1.verification):
+        assert isinstance(rep, VerificationReport)
+    assert ok.passed and not bad.passed
+    assert bad.worst_rel > bad.rtol and bad.worst_eig > bad.threshold and "FAILED" in bad.message
+    assert bad.n_blocks == ok.n_blocks and len(bad.worst_label) == 4  # (k, l, i, j)
+    assert bad.worst_pair == bad.worst_label
+    d = bad.as_dict()
+    assert d["passed"] is False and d["worst_label"] == list(bad.worst_label)
+    assert list(d) == ["passed", "worst_label", "worst_eig", "worst_rel", "threshold", "rtol", "n_blocks",
+                       "min_eig_P", "message"]
+    json.dumps(d)
 
 
 def test_verify_theorem2_checks_dimensions(small_design):

@@ -1,12 +1,17 @@
 """The tracking variant: error model, design settings, closed-loop simulation, (61)."""
 
-import time
+import dataclasses
 
-import numpy as np
-import pytest
+import matplotlib
 
-from nlos_repro.config import SectionV
-from nlos_repro import tracking as tr
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from nlos_repro import tracking as tr  # noqa: E402
+from nlos_repro.config import SectionV  # noqa: E402
+from nlos_repro.figures.tracking import fig3_biases  # noqa: E402
 
 
 def test_design_settings_are_validated_with_the_field_name():
@@ -86,9 +91,26 @@ def test_simulation_is_seeded_and_vectorized(small_design):
     np.testing.assert_array_equal(a.X, b.X)
     with pytest.raises(TypeError, match="rng"):
         tr.simulate_closed_loop(cfg, small_design, 3, 5)
-    t0 = time.perf_counter()
-    tr.simulate_closed_loop(cfg, small_design, 100, np.random.default_rng(1))
-    assert time.perf_counter() - t0 < 5.0
+    # the run time of 100 runs is measured by benchmarks/bench_theorem2.py
+
+
+def test_bias_estimates_are_read_at_the_offsets_the_run_records(small_design):
+    run = tr.simulate_closed_loop(SectionV(), small_design, 1, np.random.default_rng(0))
+    assert (run.n_f, run.n_s) == (0, 0)  # no smoothing models: no bias states
+    with pytest.raises(ValueError, match="smoothing"):
+        run.f_hat
+    with pytest.raises(ValueError, match="smoothing"):
+        fig3_biases(run)
+    # an observer state [F (d_f = 1); S (d = 1); X]: f_hat, s_hat are the first samples of F, S
+    T1 = run.timepts.size
+    X_hat = np.random.default_rng(1).normal(size=(1, T1, 4 + 6 + 3))
+    fake = dataclasses.replace(run, X_hat=X_hat, n_f=4, n_s=6)
+    np.testing.assert_array_equal(fake.f_hat, X_hat[:, :, :2])
+    np.testing.assert_array_equal(fake.s_hat, X_hat[:, :, 4:7])
+    fig = fig3_biases(fake)
+    drawn = [line.get_ydata() for line in fig.axes[1].lines]
+    np.testing.assert_array_equal(drawn[1], X_hat[0, :, 4])  # the estimate of s_1 (dashed)
+    plt.close(fig)
 
 
 def test_performance_ratio_forms(small_design):

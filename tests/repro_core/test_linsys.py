@@ -52,3 +52,20 @@ def test_block_report_passes_within_tolerance_and_names_the_worst_block():
     assert not bad.passed and "FAILED" in bad.message and bad.rho == 2.0
     assert not linsys.block_report([-1.0], [1.0], ["a"], -1e-3, 1e-7, "(43)").passed  # P not positive definite
     assert bad.as_dict()["worst_label"] == [0, 1]
+
+
+def test_pbh_agrees_with_the_kalman_rank_test_of_python_control():
+    import control
+
+    from nlos_repro import augmented
+    from nlos_repro.config import PAPER, SectionV
+
+    for cfg, expected in ((PAPER, False), (SectionV(), True)):  # sum a_i = 1: eigenvalue 1 unobservable
+        fs = augmented.filter_system(cfg)
+        C = fs.C_bar[0]
+        kalman = np.linalg.matrix_rank(control.obsv(fs.A_bar, C), tol=1e-9 * np.linalg.norm(control.obsv(fs.A_bar, C)))
+        assert (kalman == fs.A_bar.shape[0]) == expected
+        assert (not linsys.unobservable_modes(fs.A_bar, C)) == expected
+    A = np.diag([0.5, 1.0])
+    B = np.array([[1.0], [0.0]])
+    assert np.linalg.matrix_rank(control.ctrb(A, B)) == 1 and len(linsys.uncontrollable_modes(A, B)) == 1

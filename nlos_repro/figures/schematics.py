@@ -1,4 +1,4 @@
-"""Schematic of the H-infinity paper drawn from the code objects: Fig. 2.
+"""Schematic of the H-infinity paper drawn from the code objects: Fig. 2 (notebook ``07_schematics``).
 
 FIGURE 2 of the paper, "Block diagram of NLOS-tolerant localization and reference
 tracking control of indoor mobile robot in WSN", is redrawn with matplotlib patches,
@@ -94,7 +94,7 @@ def fig2_block_diagram(cfg, filter_sys, tracking_sys, design=None, *, ax=None):
     matplotlib.figure.Figure
     """
     if design is None:
-        from .tracking import TrackingDesign
+        from ..tracking import TrackingDesign
         design = TrackingDesign()
     k = fig2_dimensions(cfg, filter_sys, tracking_sys)
     if ax is None:
@@ -173,6 +173,9 @@ def fig2_block_diagram(cfg, filter_sys, tracking_sys, design=None, *, ax=None):
     ax.set_title("Fig. 2 (H$\\infty$ paper): NLOS-tolerant localization and reference tracking "
                  "control in a WSN", fontsize=11)
     return fig
+
+
+# ----------------------------------------------------------------------------- private
 
 
 def _box(ax, name, center, width, height, title, lines):

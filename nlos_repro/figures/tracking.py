@@ -1,4 +1,8 @@
-"""Figures of the tracking-control notebook (paper Figs. 3-7); to be merged into plots.py.
+"""Figures of the tracking-control notebook (``03_tracking_control``): paper Figs. 3-7.
+
+The biases and their estimates by the observer (32) on (26) (Fig. 3), the path and the
+states against the reference model (33) (Figs. 4-5), the commands of the tracking law
+(Fig. 6) and the comparison without the smoothing models (Fig. 7).
 
 Each function takes computed data (a :class:`nlos_repro.tracking.ClosedLoopRun`) and
 returns the :class:`matplotlib.figure.Figure`; nothing is computed here that is not also
@@ -10,14 +14,24 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["fig3_biases", "fig4_path", "fig5_states", "fig6_controls", "fig7_comparison", "ratio_histogram"]
+__all__ = ["fig3_biases", "fig4_path", "fig5_states", "fig6_controls", "fig7_comparison"]
 
 
-def fig3_biases(run, k=0, *, n_f=8, n_s=12):
-    """Fig. 3: actuator bias f(t), sensor bias s(t) and their estimates (run ``k``)."""
+def fig3_biases(run, k=0):
+    """Fig. 3: actuator bias f(t), sensor bias s(t) and their estimates (run ``k``).
+
+    The estimates are f_hat = M_f^T F_hat and s_hat = M_s^T S_hat, read from the observer
+    state at the offsets the run records (:attr:`~nlos_repro.tracking.ClosedLoopRun.f_hat`,
+    :attr:`~nlos_repro.tracking.ClosedLoopRun.s_hat`).
+
+    Raises
+    ------
+    ValueError
+        If the run's observer has no smoothing models (no bias states to show).
+    """
     t = run.timepts
-    fh = run.X_hat[k, :, :2]
-    sh = run.X_hat[k, :, n_f : n_f + 3]
+    fh = run.f_hat[k]
+    sh = run.s_hat[k]
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for c in range(2):
         axes[0].plot(t, run.f[:, c], color=f"C{c}", label=f"$f_{c + 1}$")
@@ -105,16 +119,8 @@ def fig7_comparison(run_with, run_without, k=0, *, rmse_with=None, rmse_without=
     return fig
 
 
-def ratio_histogram(values, labels, *, bins=30, xlabel="ratio"):
-    """Histograms of per-run Monte Carlo values (one series per label)."""
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
-    for v, lab in zip(values, labels):
-        ax.hist(np.asarray(v), bins=bins, alpha=0.6, label=lab)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("runs")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+
+# ----------------------------------------------------------------------------- private
 
 
 def _robust_limits(x, q=0.01, pad=0.15):

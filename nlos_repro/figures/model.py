@@ -1,4 +1,8 @@
-"""Plotting functions, one per figure of the notebooks.
+"""Figures of the model notebook (``01_model``): paper Fig. 1 and the model diagnostics.
+
+The room with receivers and TDOA hyperbolas of Fig. 1 (eqs. (1)-(6)), the memberships and
+the approximation errors of the T-S model (9)-(10), (60), the companion-matrix eigenvalues
+of the smoothing models (8), (25) and the PBH margin of Lemmas 1 and 3 ((11), (26)).
 
 Each function takes computed data (never computes a result that is not also available
 from the package), draws one figure and returns the :class:`matplotlib.figure.Figure`.
@@ -11,7 +15,8 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .model import output_map
+from ..fuzzy import circular_memberships, triangular_memberships
+from ..model import output_map
 
 __all__ = [
     "fig1_room",
@@ -20,10 +25,6 @@ __all__ = [
     "input_matrix_error_figure",
     "observability_margin_figure",
     "eigenvalues_figure",
-    "verification_figure",
-    "fig8_trajectories",
-    "fig9_position_error",
-    "error_bars_figure",
 ]
 
 
@@ -75,8 +76,6 @@ def fig1_room(cfg, ts=None, pose=None, *, n_grid=301):
 
 def memberships_figure(ts, *, room=(-50, 50, -50, 50)):
     """Membership functions of the three premise variables."""
-    from .fuzzy import circular_memberships, triangular_memberships
-
     fig, axes = plt.subplots(1, 3, figsize=(10, 2.6))
     xs = np.linspace(room[0], room[1], 401)
     for ax, pts, label in ((axes[0], ts.x_points, "x (m)"), (axes[1], ts.y_points, "y (m)")):
@@ -176,113 +175,5 @@ def eigenvalues_figure(eigs):
     ax.scatter([1], [0], marker="*", color="tab:red", s=90, label="z = 1 (pose block)", zorder=5)
     ax.set(aspect="equal", xlabel="Re z", ylabel="Im z", xlim=(-1.15, 1.15), ylim=(-1.15, 1.15))
     ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    return fig
-
-
-def verification_figure(reports):
-    """Largest eigenvalue of every assembled LMI block against the stated tolerance.
-
-    Parameters
-    ----------
-    reports : dict
-        ``{label: values}`` or ``{label: (values, tolerance)}``, values the largest
-        eigenvalue of each verified block; the tolerance is drawn dotted.
-    """
-    fig, ax = plt.subplots(figsize=(6.4, 3))
-    for k, (label, item) in enumerate(reports.items()):
-        values, tol = item if isinstance(item, tuple) else (item, None)
-        values = np.asarray(values, dtype=float)
-        ax.plot(np.arange(values.size), values, marker=".", ls="none", color=f"C{k}", label=label)
-        if tol is not None:
-            ax.axhline(tol, color=f"C{k}", ls=":", lw=1)
-    ax.axhline(0.0, color="0.3", lw=0.8)
-    ax.set(xlabel="LMI block (rule pair)", ylabel=r"$\lambda_{\max}$ of assembled block")
-    ax.set_yscale("symlog", linthresh=1e-10)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def fig8_trajectories(reference, truth, estimates, *, room=None, receivers=None):
-    """Fig. 8 of the paper: true path, reference and the filters' position estimates (one run).
-
-    Parameters
-    ----------
-    reference : array_like, shape (T+1, >=2)
-    truth : array_like, shape (T+1, >=2)
-    estimates : dict
-        ``{label: array (T+1, >=2)}``.
-    """
-    fig, ax = plt.subplots(figsize=(6, 5.6))
-    ax.plot(reference[:, 0], reference[:, 1], color="0.6", ls="--", lw=1, label="reference r(t)")
-    ax.plot(truth[:, 0], truth[:, 1], color="k", lw=1.6, label="true path")
-    for k, (label, est) in enumerate(estimates.items()):
-        ax.plot(est[:, 0], est[:, 1], lw=0.9, color=f"C{k}", label=label)
-    if receivers is not None:
-        ax.scatter(receivers[:, 0], receivers[:, 1], marker="^", color="k", s=60, label="receivers")
-    if room is not None:
-        ax.add_patch(plt.Rectangle((room[0], room[2]), room[1] - room[0], room[3] - room[2], fill=False, ls=":", color="0.5"))
-    ax.axhline(0, color="0.85", lw=0.6)
-    ax.axvline(0, color="0.85", lw=0.6)
-    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal")
-    ax.legend(fontsize=7, loc="center")
-    fig.tight_layout()
-    return fig
-
-
-def fig9_position_error(timepts, errors, *, bounds=None, nlos=None):
-    """Fig. 9 of the paper: position error E_r(t) of (62) over time.
-
-    Parameters
-    ----------
-    timepts : array_like, shape (T+1,)
-    errors : dict
-        ``{label: array (T+1,)}`` (one run, or a Monte Carlo mean).
-    bounds : dict, optional
-        ``{label: array (T+1,)}`` drawn dashed (e.g. the PCRLB on the position RMSE).
-    nlos : array_like, shape (T+1,), optional
-        Size of the NLOS bias, shaded in the background.
-    """
-    fig, ax = plt.subplots(figsize=(7.5, 3.2))
-    if nlos is not None:
-        on = np.asarray(nlos) > 1e-9
-        ax.fill_between(timepts, 0, 1, where=on, color="tab:red", alpha=0.08, transform=ax.get_xaxis_transform(),
-                        label="NLOS episode")
-    for k, (label, err) in enumerate(errors.items()):
-        ax.plot(timepts, err, lw=0.9, color=f"C{k}", label=label)
-    for k, (label, b) in enumerate((bounds or {}).items()):
-        ax.plot(timepts, b, lw=1.2, ls="--", color=f"C{k + len(errors)}", label=label)
-    ax.set(xlabel="t (s)", ylabel="position error (m)", xlim=(timepts[0], timepts[-1]))
-    ax.set_ylim(bottom=0)
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    return fig
-
-
-def error_bars_figure(summaries, *, reference_lines=None, xlabel="average localization error (62) (m)"):
-    """Horizontal bars of Monte Carlo means with 95 % intervals.
-
-    Parameters
-    ----------
-    summaries : dict
-        ``{label: MonteCarloSummary}``.
-    reference_lines : dict, optional
-        ``{label: value}`` drawn as vertical lines (the paper's numbers, a bound).
-    """
-    labels = list(summaries)
-    fig, ax = plt.subplots(figsize=(7, 0.35 * len(labels) + 1.2))
-    y = np.arange(len(labels))
-    means = np.array([summaries[k].mean for k in labels])
-    lo = means - np.array([summaries[k].low for k in labels])
-    hi = np.array([summaries[k].high for k in labels]) - means
-    ax.barh(y, means, xerr=[lo, hi], color="C0", alpha=0.7, capsize=3)
-    for k, (label, value) in enumerate((reference_lines or {}).items()):
-        ax.axvline(value, color=f"C{k + 1}", ls="--", lw=1.2, label=label)
-    ax.set_yticks(y, labels, fontsize=8)
-    ax.invert_yaxis()
-    ax.set(xlabel=xlabel)
-    if reference_lines:
-        ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig

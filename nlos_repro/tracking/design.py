@@ -1,0 +1,254 @@
+"""Two-step design of Theorem 2 for the variant and its check of (43).
+
+:class:`TrackingController` holds the gains K_l (Step 1, (49)), the observer gains L_i
+(Step 2, (53)-(55) or (43) in Schur form), P_bar = diag(P1, P2, P3) of (44) and rho;
+:func:`closed_loop_combinations` assembles the closed loop (41) for every (controller
+pair, observer pair); :func:`design_tracking` runs both steps and :func:`verify_design`
+checks (43) on every combination with :func:`nlos_repro.lmi.theorem2.verify_theorem2`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from repro_core.linsys import VerificationReport
+
+from ..config import SectionV
+from ..fuzzy import TSModel, build_ts_model
+from ..lmi.theorem2 import ClosedLoop, Step1Result, Step2Result, design_step1, design_step2, verify_theorem2
+from ..lmi.verify import LMIVerificationError
+from .error_model import coupling_matrix, disturbance_matrix
+from .observer import ObserverSystem, controller_rules, observer_system
+from .settings import TrackingDesign
+
+__all__ = [
+    "TrackingController",
+    "closed_loop_combinations",
+    "design_tracking",
+    "verify_design",
+]
+
+
+@dataclass(frozen=True)
+class TrackingController:
+    """Result of :func:`design_tracking`: gains, Lyapunov matrices, rho and the check of (43)."""
+
+    design: TrackingDesign
+    observer: ObserverSystem = field(repr=False)
+    ts: TSModel = field(repr=False)
+    rule_points: np.ndarray = field(repr=False)
+    A_e: np.ndarray = field(repr=False)
+    B_e: np.ndarray = field(repr=False)
+    K: np.ndarray = field(repr=False)          # (Kc, 2, 3)
+    L: np.ndarray = field(repr=False)          # (J, n, 4), L_i = L_{group(i)}
+    P1: np.ndarray = field(repr=False)
+    P2: np.ndarray = field(repr=False)
+    P3: np.ndarray = field(repr=False)
+    Q1: np.ndarray = field(repr=False)
+    Q2: np.ndarray = field(repr=False)
+    R: np.ndarray = field(repr=False)
+    A_r: np.ndarray = field(repr=False)
+    B_r: np.ndarray = field(repr=False)
+    rho: float = float("nan")
+    step1: Step1Result = field(repr=False, default=None)
+    step2: Step2Result = field(repr=False, default=None)
+    verification: VerificationReport = field(repr=False, default=None)
+    design_time: float = 0.0
+    verify_time: float = 0.0
+
+    @property
+    def P_bar(self) -> np.ndarray:
+        """diag(P1, P2, P3) of (44)."""
+        n = self.P1.shape[0] + self.P2.shape[0] + self.P3.shape[0]
+        out = np.zeros((n, n))
+        a, b = self.P1.shape[0], self.P1.shape[0] + self.P2.shape[0]
+        out[:a, :a], out[a:b, a:b], out[b:, b:] = self.P1, self.P2, self.P3
+        return out
+
+    @property
+    def Q_bar(self) -> np.ndarray:
+        """diag(Q1, 0, Q2) on the closed-loop state [e; X_r; e_bar] (the role of (38))."""
+        n1, n2 = self.Q1.shape[0], self.Q2.shape[0]
+        out = np.zeros((n1 + 3 + n2, n1 + 3 + n2))
+        out[:n1, :n1] = self.Q1
+        out[n1 + 3:, n1 + 3:] = self.Q2
+        return out
+
+
+def closed_loop_combinations(ctrl: "TrackingController | dict", *, all_pairs=True):
+    """Matrices of (41) for every (controller pair (k, l), observer pair (i, j)).
+
+    Parameters
+    ----------
+    ctrl : TrackingController
+    all_pairs : bool
+        True: every one of K^2 x J^2 combinations (the check of (43)); False: only the
+        distinct ones (observer pairs reduced to (heading group of i, output of j)).
+
+    Returns
+    -------
+    list of ClosedLoop
+        State [e (3); X_r (3); e_bar (n)], disturbance [v_bar (nv); r (3)]; labels
+        (k, l, i, j) with 0-based rule numbers.
+    """
+    obs, ts = ctrl.observer, ctrl.ts
+    A_e, B_e, K, L = ctrl.A_e, ctrl.B_e, ctrl.K, ctrl.L
+    Kc = A_e.shape[0]
+    J, n = obs.A.shape[0], obs.n_states
+    nv = obs.H.shape[1]
+    rp = ctrl.rule_points
+    A_r, B_r = ctrl.A_r, ctrl.B_r
+    v0 = 5 if obs.smoothing else 0
+    if all_pairs:
+        obs_pairs = [(i, j) for i in range(J) for j in range(J)]
+    else:
+        seen, obs_pairs = set(), []
+        for i in range(J):
+            for j in range(J):
+                key = (int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())
+                if key not in seen:
+                    seen.add(key)
+                    obs_pairs.append((i, j))
+    theta_i = ts.operating_points[:, 2]
+    out = []
+    cache = {}
+    for i, j in obs_pairs:
+        Ao = obs.A[i] - L[i] @ obs.C[j]
+        H3 = obs.H - L[i] @ obs.N
+        for k in range(Kc):
+            Hv = disturbance_matrix(theta_i[i], rp[k, 1])
+            for l in range(Kc):
+                key = (i, k, l)
+                if key not in cache:
+                    Gam = np.zeros((3, n))
+                    Gam[:, obs.pose_slice] = coupling_matrix(theta_i[i])
+                    Sig = np.zeros((2, n))
+                    if obs.smoothing and ctrl.design.cancel_actuator_bias:
+                        Sig[:, :2] = np.eye(2)
+                    cache[key] = (A_e[k] + B_e[k] @ K[l], B_e[k] @ (K[l] @ Gam + Sig), K[l] @ Gam)
+                A11, A13, F3 = cache[key]
+                A = np.zeros((6 + n, 6 + n))
+                A[:3, :3] = A11
+                A[:3, 6:] = A13
+                A[3:6, 3:6] = A_r
+                A[6:, 6:] = Ao
+                H = np.zeros((6 + n, nv + 3))
+                H[:3, v0 : v0 + 3] = Hv
+                H[3:6, nv:] = B_r
+                H[6:, :nv] = H3
+                F = np.zeros((2, 6 + n))
+                F[:, :3] = K[l]
+                F[:, 6:] = F3
+                out.append(ClosedLoop(A, H, F, (k, l, i, j)))
+    return out
+
+
+def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: TSModel | None = None,
+                    smoothing=True, solver=None, verify=True) -> TrackingController:
+    """Two-step design of the variant (Step 1 (49) on the error model, Step 2 (53)-(55)).
+
+    Parameters
+    ----------
+    cfg : SectionV
+    design : TrackingDesign, optional
+    ts : TSModel, optional
+    smoothing : bool
+        With the smoothing models (observer on (26)); False for the Fig. 7 comparison.
+    solver : str or sequence, optional
+    verify : bool
+        Check (43) on every combination and raise LMIVerificationError if it fails.
+
+    Returns
+    -------
+    TrackingController
+    """
+    design = TrackingDesign() if design is None else design
+    if not isinstance(design, TrackingDesign):
+        raise TypeError(f"design: expected a TrackingDesign, got {type(design).__name__}")
+    ts = build_ts_model(cfg) if ts is None else ts
+    t0 = time.perf_counter()
+    obs = observer_system(cfg, ts, smoothing=smoothing)
+    pts, A_e, B_e = controller_rules(design)
+    Kc = len(pts)
+    Q1 = design.q1 * np.eye(3)
+    Q2 = design.q2 * np.eye(obs.n_states)
+    R = design.r * np.eye(2)
+    A_r = design.a_r * np.eye(3)
+    B_r = np.eye(3) - A_r
+    s1 = design_step1(list(A_e), list(B_e), Q1, R, [(k, l) for k in range(Kc) for l in range(Kc)],
+                      n_gains=Kc, lam=design.step1_decay, objective="max_min_eig", solver=solver, strict=True,
+                      rtol=design.verify_rtol)
+    K = np.stack(s1.K)
+    # controller-side pieces per (k, l, heading group g); observer pieces per distinct (g, C_j)
+    theta_g = ts.theta_points
+    n = obs.n_states
+    v0 = 5 if obs.smoothing else 0
+    nv = obs.H.shape[1]
+    ctrl_list = []
+    for g in range(obs.n_groups):
+        Gam = np.zeros((3, n))
+        Gam[:, obs.pose_slice] = coupling_matrix(theta_g[g])
+        Sig = np.zeros((2, n))
+        if obs.smoothing and design.cancel_actuator_bias:
+            Sig[:, :2] = np.eye(2)
+        for k in range(Kc):
+            H1 = np.zeros((3, nv))
+            H1[:, v0 : v0 + 3] = disturbance_matrix(theta_g[g], pts[k, 1])
+            for l in range(Kc):
+                ctrl_list.append({"A11": A_e[k] + B_e[k] @ K[l], "A13": B_e[k] @ (K[l] @ Gam + Sig), "H1": H1,
+                                  "F1": K[l], "F3": K[l] @ Gam, "g": g})
+    obs_list, seen = [], set()
+    for i in range(obs.A.shape[0]):
+        for j in range(obs.A.shape[0]):
+            g = int(obs.gain_group[i])
+            key = (g, obs.A[i].tobytes(), obs.C[j].tobytes())
+            if key in seen:
+                continue
+            seen.add(key)
+            obs_list.append({"A": obs.A[i], "C": obs.C[j], "H": obs.H, "N": obs.N, "g": g})
+    proto = TrackingController(design, obs, ts, pts, A_e, B_e, K, np.zeros((obs.A.shape[0], n, 4)), s1.P1,
+                               np.eye(3), np.eye(n), Q1, Q2, R, A_r, B_r, 1.0, s1, None, None, 0.0, 0.0)
+
+    def accept(L_list, P2, P3, rho):
+        Lr = np.stack([L_list[g] for g in obs.gain_group])
+        rep = verify_design(dataclasses.replace(proto, L=Lr, P2=P2, P3=P3, rho=rho), all_pairs=False)
+        return rep.passed, rep.message, rep
+
+    s2 = design_step2(ctrl_list, obs_list, s1.P1, Q1, Q2, R, A_r, B_r, method=design.step2_method,
+                      n_obs_gains=obs.n_groups, solver=design.step2_solver if solver is None else solver,
+                      accept=accept if verify else None)
+    L = np.stack([s2.L[g] for g in obs.gain_group])
+    t_design = time.perf_counter() - t0
+    ctrl = dataclasses.replace(proto, L=L, P2=s2.P2, P3=s2.P3, rho=s2.rho, step2=s2, design_time=t_design)
+    if verify:
+        t1 = time.perf_counter()
+        rep = verify_design(ctrl)
+        ctrl = dataclasses.replace(ctrl, verification=rep, verify_time=time.perf_counter() - t1)
+        if not rep.passed:
+            raise LMIVerificationError(f"Theorem 2 check (43) failed for the designed gains: {rep.message}",
+                                       report=rep)
+    return ctrl
+
+
+def verify_design(ctrl: TrackingController, *, K=None, L=None, rho=None, P=None,
+                  all_pairs=True) -> VerificationReport:
+    """Check (43) with P_bar = diag(P1, P2, P3) on every (controller pair, observer pair).
+
+    ``K``, ``L``, ``rho``, ``P`` (tuple (P1, P2, P3)) override the designed values (to test
+    that perturbed designs are rejected). ``all_pairs=False`` checks only the distinct
+    combinations (see :func:`closed_loop_combinations`).
+
+    Returns
+    -------
+    repro_core.linsys.VerificationReport
+        Labels (k, l, i, j) of the blocks.
+    """
+    c = ctrl
+    if K is not None or L is not None:
+        c = dataclasses.replace(ctrl, K=ctrl.K if K is None else np.asarray(K, float), L=ctrl.L if L is None else np.asarray(L, float))
+    loops = closed_loop_combinations(c, all_pairs=all_pairs)
+    Ps = (c.P1, c.P2, c.P3) if P is None else P
+    return verify_theorem2(loops, Ps, c.Q_bar, c.R, c.rho if rho is None else rho, rtol=c.design.verify_rtol)

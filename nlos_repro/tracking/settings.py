@@ -1,0 +1,180 @@
+"""Settings of the tracking design of Section IV, with the paper's values and the reasons.
+
+:class:`TrackingDesign` holds every choice that the paper does not state or that this
+variant changes -- operating points of the controller rules (the fuzzy rules of (32) and
+(9), (60)), the weights Q_1, Q_2, R of (38), (59), the reference model (33), (57), the
+decay factor of Step 1 (46), (49), the method of Step 2 (50)-(55) and the actuator limits
+of (24) -- and :meth:`TrackingDesign.deviations` lists each against the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..config import Deviation
+from ..lmi.verify import DEFAULT_RTOL
+
+__all__ = ["TrackingDesign", "TrackingDesignError"]
+
+
+class TrackingDesignError(ValueError):
+    """Invalid :class:`TrackingDesign` value; ``field`` names the offending field."""
+
+    def __init__(self, field_name, reason):
+        self.field = field_name
+        super().__init__(f"{field_name}: {reason}")
+
+
+@dataclass(frozen=True)
+class TrackingDesign:
+    """Every setting of the tracking design that the paper does not give or that differs.
+
+    Attributes
+    ----------
+    speed_points : tuple of float
+        Operating points of the reference step length dd_r (m per step), premise 1 of the
+        controller rules.
+    turn_points : tuple of float
+        Operating points of the reference turn dth_r (rad per step), premise 2.
+    q1 : float
+        Q_1 = q1 I_3 on the robot-frame tracking error e.
+    q2 : float
+        Q_2 = q2 I on the observer error e_bar (23 entries with the smoothing models).
+    r : float
+        R = r I_2 on the feedback part of u.
+    a_r : float
+        A_r = a_r I_3 of the reference model (33), B_r = I - A_r.
+    step1_decay : float
+        lam in Step 1: (A+BK)^T P1 (A+BK) - lam P1 + Q1 + K^T R K <= 0.
+    step2_method : str
+        "paper": (53)-(55) with slack matrices; "exact": (43) in Schur form.
+    step2_solver : str
+        Solver of Step 2 (no fallback: the alternatives take minutes on this problem).
+    cancel_actuator_bias : bool
+        Subtract f_hat = M_f^T F_hat from the command.
+    verify_rtol : float
+        Relative tolerance of the eigenvalue checks.
+    max_heading_step : float
+        Largest |Delta theta| command (rad per step) sent to the plant (saturation).
+    max_speed_step : float
+        Largest |Delta d| command (m per step).
+    """
+
+    speed_points: tuple = (0.4, 1.4)
+    turn_points: tuple = (0.0,)
+    q1: float = 1e-3
+    q2: float = 3e-3
+    r: float = 0.5
+    a_r: float = 0.3
+    step1_decay: float = 0.9
+    step2_method: str = "exact"
+    step2_solver: str = "SDPA"
+    cancel_actuator_bias: bool = True
+    verify_rtol: float = DEFAULT_RTOL
+    max_heading_step: float = math.pi / 4
+    max_speed_step: float = 5.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, list | np.ndarray):
+                object.__setattr__(self, f.name, tuple(float(x) for x in v))
+        for name in ("speed_points", "turn_points"):
+            pts = np.asarray(getattr(self, name), dtype=float)
+            if pts.ndim != 1 or pts.size < 1 or not np.all(np.isfinite(pts)):
+                raise TrackingDesignError(name, f"expected a non-empty 1-D sequence of finite numbers, got {getattr(self, name)!r}")
+            if np.any(np.diff(pts) <= 0):
+                raise TrackingDesignError(name, f"operating points must be strictly increasing, got {pts.tolist()}")
+        if min(self.speed_points) <= 0:
+            raise TrackingDesignError("speed_points", "step lengths must be > 0: the error model is not "
+                                      f"controllable at dd_r = 0 (got {list(self.speed_points)})")
+        if max(abs(x) for x in self.turn_points) >= math.pi / 2:
+            raise TrackingDesignError("turn_points", f"turns must be below pi/2 per step, got {list(self.turn_points)}")
+        for name in ("q1", "q2"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and np.isfinite(v) and v >= 0):
+                raise TrackingDesignError(name, f"weight must be non-negative and finite, got {v!r}")
+        if not (isinstance(self.r, int | float) and np.isfinite(self.r) and self.r > 0):
+            raise TrackingDesignError("r", f"must be positive, got {self.r!r}")
+        if not (0 <= self.a_r < 1):
+            raise TrackingDesignError("a_r", f"reference model must be stable, need 0 <= a_r < 1, got {self.a_r!r}")
+        if not (0 < self.step1_decay <= 1):
+            raise TrackingDesignError("step1_decay", f"must lie in (0, 1], got {self.step1_decay!r}")
+        if not isinstance(self.step2_solver, str) or not self.step2_solver:
+            raise TrackingDesignError("step2_solver", f"must be a cvxpy solver name, got {self.step2_solver!r}")
+        if self.step2_method not in ("paper", "exact"):
+            raise TrackingDesignError("step2_method", f"must be 'paper' or 'exact', got {self.step2_method!r}")
+        if not isinstance(self.cancel_actuator_bias, bool):
+            raise TrackingDesignError("cancel_actuator_bias", f"must be a bool, got {self.cancel_actuator_bias!r}")
+        if not (0 < self.verify_rtol < 1e-3):
+            raise TrackingDesignError("verify_rtol", f"must lie in (0, 1e-3), got {self.verify_rtol!r}")
+        for name in ("max_heading_step", "max_speed_step"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise TrackingDesignError(name, f"must be positive, got {v!r}")
+
+    @property
+    def n_rules(self) -> int:
+        """Number of controller rules."""
+        return len(self.speed_points) * len(self.turn_points)
+
+    def deviations(self) -> list[Deviation]:
+        """Paper's value, value used and reason for every field."""
+        return [
+            Deviation("tracked state", "(26), (32), (41)", "X_bar - X_bar_r (23 entries: F, S, pose)",
+                      "e = [R(theta)^T (p_r - p); theta_r - theta] (3 entries) along X_r",
+                      "For fixed theta_i the lateral direction of (26) and the bias states are not "
+                      "controllable (eigenvalue 1 for every K): Step 1 with Q_1 > 0 has no finite P_1 "
+                      "(as-stated diagnostic). The robot-frame error of a moving reference is controllable."),
+            Deviation("speed_points, turn_points", "(9), (60)",
+                      "controller rules = the 27 pose rules (60)",
+                      f"dd_r in {list(self.speed_points)} m/step x dth_r in {list(self.turn_points)} rad/step "
+                      f"({self.n_rules} rules, triangular memberships)",
+                      "The linearized error model depends on the reference's step length and turn, not on "
+                      "the pose; the reference circle has dd_r = 0.84 m, dth_r = -0.021 rad per step. One turn "
+                      "point (0) keeps Step 2 under a minute (its cost grows with the square of the number of "
+                      "controller rules); the neglected turn is a 1.2 deg rotation of the local model."),
+            Deviation("q1, q2, r", "(59)", "Q_1 = 1e-3 I_11, Q_2 = 3e-3 I_11, R = 0.5 I_3",
+                      f"Q_1 = {self.q1:g} I_3 (on e), Q_2 = {self.q2:g} I_n (n = observer state), "
+                      f"R = {self.r:g} I_2 (on the feedback part of u)",
+                      "Dimensions follow the states and the 2-input u; the values are the paper's. Q_1 does "
+                      "not weight exogenous, uncontrollable bias states."),
+            Deviation("a_r", "(57)", "A_r = 0.3 I_3, A_r_bar = diag(0, 0, A_r), B_r_bar = I_11 - A_r_bar",
+                      f"A_r = {self.a_r:g} I_3, B_r = I_3 - A_r on the 3-entry reference state",
+                      "The zero blocks of A_r_bar for F and S carry no information in the variant."),
+            Deviation("step1_decay", "(46), (49)", "-W_1 in the top-left block (lam = 1)",
+                      f"lam = {self.step1_decay:g}, objective max lambda_min(W_1)",
+                      "Step 2 must absorb the coupling from the observer error through Pi_11; with the "
+                      "printed (46) the step-1 solution can be tight (Pi_11 singular) and Step 2 infeasible. "
+                      "Maximizing lambda_min(W_1) makes P_1 (and hence rho) small."),
+            Deviation("step2_method", "(50)-(55)", "(53)-(55), slack R_ij, S_ij per rule pair",
+                      f"'{self.step2_method}' with {self.step2_solver}" + ("; slacks shared over the output rules of one heading rule" if self.step2_method == "paper" else
+                      ": (43) itself in Schur form, linear in P2, P3, M_g, rho once P1, K are fixed"),
+                      "The completing-squares bound (50) doubles (A - L C)^T P3 (A - L C): it asks the observer "
+                      "error to contract by 1/sqrt(2) per step for every rule pair, and (53)-(55) are reported "
+                      "infeasible by SDPA on this system (notebook). The Schur form is exact for fixed P1, K."),
+            Deviation("observer gains", "(32)", "one L_i per rule (27)",
+                      "one L per heading operating point (3), shared by the 9 position rules of that heading",
+                      "A_i of (26) depends only on theta_i; sharing makes the 729 observer pairs 27 "
+                      "distinct LMI blocks. The verification still checks all 729 x controller pairs."),
+            Deviation("cancel_actuator_bias", "(32), Fig. 6", "u = K_j (X_hat_bar - X_bar_r)",
+                      "u = u_ff + K_l e_hat - M_f^T F_hat" if self.cancel_actuator_bias else "u = u_ff + K_l e_hat",
+                      "F is exogenous and not controllable; the paper's remark that Delta d* cancels f(t)."),
+            Deviation("X_r(0), reference heading", "(33), (58)", "not given",
+                      "X_r(0) = r(0); reference heading = heading of the chord X_r(t) -> X_r(t+1)",
+                      "Makes the reference an exact unicycle path, so the chord feed-forward is exact."),
+            Deviation("max_heading_step, max_speed_step", "(24)", "no actuator limits",
+                      f"|Delta theta| <= {self.max_heading_step:.3g} rad, |Delta d| <= {self.max_speed_step:g} m per step",
+                      "The initial heading estimate is off by 90 deg; the limits only act in the first steps "
+                      "(counted in the simulation output)."),
+            Deviation("verify_rtol", "(43)", "LMI toolbox feasibility", f"lambda_max <= {self.verify_rtol:g} max(1, ||block||)",
+                      "Same relative tolerance as the Theorem 1 check (nlos_repro.lmi.verify)."),
+        ]
+
+    def to_dict(self) -> dict:
+        """All fields as plain values."""
+        return {f.name: (list(getattr(self, f.name)) if isinstance(getattr(self, f.name), tuple) else getattr(self, f.name))
+                for f in fields(self)}
