@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from repro_core.claims import claims_frame
 from teleop_sanfis import claims, controller, dynamics, metrics, montecarlo, quadrature, studies, tables, training
 from teleop_sanfis.anfis import ANFIS
 from teleop_sanfis.config import TeleopConfig
@@ -128,7 +129,7 @@ def test_monte_carlo_payload_holds_every_table_and_round_trips_through_a_results
     rows = claims.claims(payload, page="04_teleop_sanfis", cell_tag="claims")
     assert len(rows) == 12 and {r.paper.target for r in rows} >= {"teleop:table2", "teleop:table1", "teleop:conv15"}
     write_results("teleop", {**payload, "claims": rows}, directory=tmp_path)  # rows pass the schema check
-    assert len(claims.claims_frame(rows)) == 12
+    assert len(claims_frame(rows)) == 12
 
 
 def test_a_quantity_that_does_not_respond_to_compensation_is_untestable_and_a_big_ratio_is_reproduced():
