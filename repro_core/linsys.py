@@ -244,7 +244,7 @@ def block_report(max_eigs, norms, labels, min_eig_P, rtol, what, **extra) -> Ver
     rel = lam / scale
     k = int(np.argmax(rel))
     ok_blocks = bool(rel[k] <= rtol)
-    ok_P = min_eig_P > 0
+    ok_P = bool(min_eig_P > 0)
     passed = ok_blocks and ok_P
     msg = (f"{'passed' if passed else 'FAILED'}: {lam.size} blocks of {what}; worst at {labels[k]} with "
            f"lambda_max = {lam[k]:.3e} ({'<=' if ok_blocks else '>'} threshold {rtol * scale[k]:.3e} = "
