@@ -35,7 +35,6 @@ import time
 
 import numpy as np
 
-
 from nlos_repro.augmented import jacobian_example
 from nlos_repro.lmi.solvers import available_solvers
 from nlos_repro.lmi.theorem1 import design_theorem1

@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from repro_core.claims import (Claim, Reading, claims_frame, judge_effect, judge_threshold, judge_value,
-                               not_reproducible_as_stated)
+from repro_core.claims import (
+    Claim,
+    Reading,
+    claims_frame,
+    judge_effect,
+    judge_threshold,
+    judge_value,
+    not_reproducible_as_stated,
+)
 from repro_core.stats import bootstrap_interval, paired_difference
 
 from .paper import CRITERIA, claim

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from repro_core.linsys import group_identical
 
 from .config import LOCAL_MODELS, SectionV

@@ -8,10 +8,7 @@ and Monte Carlo summaries (mean with a Student-t 95 % confidence interval).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from scipy import stats
 
 __all__ = [
     "localization_error",

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+
 from repro_core import linsys
 from repro_core.linsys import RANK_TOL, PBHMode
 
@@ -142,15 +143,15 @@ def lemma1_table(system: FilterSystem, *, tol=RANK_TOL) -> pd.DataFrame:
     """
     A_s, D_Ms = system.A_s, system.C_bar[0][:, system.bias_slice]
     n_s = A_s.shape[0]
-    eig_s = _distinct(np.linalg.eigvals(A_s))
+    eig_s = linsys.distinct_eigenvalues(np.linalg.eigvals(A_s))
     rows = []
-    ranks12 = [_rank(np.vstack([np.zeros((3, 3)), C[:, system.pose_slice]]), tol)[0] for C in system.C_bar]
+    ranks12 = [linsys.numerical_rank(np.vstack([np.zeros((3, 3)), C[:, system.pose_slice]]), tol)[0] for C in system.C_bar]
     rows.append(_row("rank [zI_3 - I_3; C_i] = 3 at z = 1, all rules", "(12)", min(ranks12) == 3,
                      f"min rank over {len(ranks12)} rules: {min(ranks12)}"))
     overlap = [z for z in eig_s if abs(z - 1.0) < 1e-7]
     rows.append(_row("eig(A_s) and eig(I_3) disjoint", "(13)", not overlap,
                      f"eigenvalues of A_s nearest 1: {_nearest_one(eig_s)}"))
-    ranks13 = [_rank(np.vstack([z * np.eye(n_s) - A_s, D_Ms]), tol)[0] for z in eig_s]
+    ranks13 = [linsys.numerical_rank(np.vstack([z * np.eye(n_s) - A_s, D_Ms]), tol)[0] for z in eig_s]
     rows.append(_row("rank [zI - A_s; D M_s^T] = 3(d+1) for z in eig(A_s)", "(13)", min(ranks13) == n_s,
                      f"min rank {min(ranks13)} of {n_s}"))
     rows.append(_pbh_row(system.A_bar[None], system.C_bar, tol, "(11) PBH"))
@@ -178,14 +179,14 @@ def lemma3_table(system: TrackingSystem, *, tol=RANK_TOL) -> pd.DataFrame:
     """
     A_f, M_f, A_s = system.A_f, system.M_f, system.A_s
     n_f, n_s = A_f.shape[0], A_s.shape[0]
-    eig_f = _distinct(np.linalg.eigvals(A_f))
-    eig_s = _distinct(np.linalg.eigvals(A_s))
+    eig_f = linsys.distinct_eigenvalues(np.linalg.eigvals(A_f))
+    eig_s = linsys.distinct_eigenvalues(np.linalg.eigvals(A_s))
     pose = system.pose_slice
     C_pose = system.C_bar[:, :, pose]
     D_Ms = system.C_bar[0][:, system.bias_slice]
     B_loc = system.A_bar[:, pose, system.actuator_slice] @ M_f  # B_i (since B_i M_f^T M_f = B_i)
     rows = []
-    ranks27 = [_rank(np.vstack([np.zeros((3, 3)), C]), tol)[0] for C in C_pose]
+    ranks27 = [linsys.numerical_rank(np.vstack([np.zeros((3, 3)), C]), tol)[0] for C in C_pose]
     rows.append(_row("rank [zI_3 - I_3; C_i] = 3 at z = 1, all rules", "(27)", min(ranks27) == 3,
                      f"min rank {min(ranks27)}"))
     for name, e1, e2 in (("eig(I_3), eig(A_f)", [1.0], eig_f), ("eig(A_f), eig(A_s)", eig_f, eig_s),
@@ -198,16 +199,16 @@ def lemma3_table(system: TrackingSystem, *, tol=RANK_TOL) -> pd.DataFrame:
         left = np.vstack([-Bi @ M_f.T, np.zeros((4, n_f))])
         for z in eig_f:
             right = np.vstack([z * np.eye(3) - np.eye(3), C])
-            r_l, r_r = _rank(left, tol)[0], _rank(right, tol)[0]
-            r_both = _rank(np.hstack([left, right]), tol)[0]
+            r_l, r_r = linsys.numerical_rank(left, tol)[0], linsys.numerical_rank(right, tol)[0]
+            r_both = linsys.numerical_rank(np.hstack([left, right]), tol)[0]
             if r_both < r_l + r_r:
                 ok29, worst29 = False, f"non-trivial intersection at z = {_fmt(z)}"
     rows.append(_row("col[-B_i M_f^T; 0] and col[zI_3 - I_3; C_i] meet only in 0, z in eig(A_f)",
                      "(29)", ok29, worst29 or "trivial for all rules and z"))
-    ranks30 = [_rank(np.vstack([z * np.eye(n_f) - A_f, -Bi @ M_f.T]), tol)[0] for Bi in B_loc for z in eig_f]
+    ranks30 = [linsys.numerical_rank(np.vstack([z * np.eye(n_f) - A_f, -Bi @ M_f.T]), tol)[0] for Bi in B_loc for z in eig_f]
     rows.append(_row("rank [zI - A_f; -B_i M_f^T] = 2(d_f+1) for z in eig(A_f)", "(30)", min(ranks30) == n_f,
                      f"min rank {min(ranks30)} of {n_f}"))
-    ranks31 = [_rank(np.vstack([z * np.eye(n_s) - A_s, D_Ms]), tol)[0] for z in eig_s]
+    ranks31 = [linsys.numerical_rank(np.vstack([z * np.eye(n_s) - A_s, D_Ms]), tol)[0] for z in eig_s]
     rows.append(_row("rank [zI - A_s; D M_s^T] = 3(d+1) for z in eig(A_s)", "(31)", min(ranks31) == n_s,
                      f"min rank {min(ranks31)} of {n_s}"))
     rows.append(_pbh_row(system.A_bar, system.C_bar, tol, "(26) PBH"))
@@ -215,20 +216,6 @@ def lemma3_table(system: TrackingSystem, *, tol=RANK_TOL) -> pd.DataFrame:
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def _rank(M, tol):
-    s = np.linalg.svd(M, compute_uv=False)
-    threshold = tol * max(1.0, s[0]) if s.size else tol
-    return int(np.sum(s > threshold)), float(s[-1]) if s.size else 0.0
-
-
-def _distinct(values, atol=1e-7):
-    out = []
-    for v in values:
-        if not any(abs(v - w) < atol for w in out):
-            out.append(complex(v) if abs(np.imag(v)) > atol else float(np.real(v)))
-    return out
 
 
 def _fmt(z):

@@ -48,8 +48,8 @@ from tqdm import tqdm
 
 from repro_core import __version__ as CORE_VERSION
 from repro_core.claims import CATEGORIES, overall_verdict
-from repro_core.results import SchemaError, check_document
 from repro_core.paths import BUILD_ENV, NOTEBOOKS, QUICK_ENV, REPORT, REPORT_BUILD
+from repro_core.results import SchemaError, check_document
 
 TEMPLATES = REPORT / "templates"
 MATHJAX_URL = "mathjax/tex-svg.js"

@@ -267,13 +267,10 @@ def judge_value(paper: PaperClaim, readings, *, rel_tol=0.1, abs_tol=0.0, bound:
     tol = f"within {rel_tol:.0%}" if rel_tol and not abs_tol else (f"within {abs_tol:g}" if abs_tol else "")
     reached = [r for r in readings if r.reaches(target, rel_tol=rel_tol, abs_tol=abs_tol)]
     closest = min(readings, key=lambda r: r.distance(target))
-    if readings[0] in reached:
-        return Verdict("reproduced", f"{readings[0].label}: {_fmt(readings[0])} reaches {paper.printed} ({tol or 'in the interval'})",
-                       readings[0])
-    if reached:
-        best = min(reached, key=lambda r: r.distance(target))
-        return Verdict("partly reproduced", f"only under another reading: {best.label} gives {_fmt(best)}; "
-                       f"the headline reading {readings[0].label} gives {_fmt(readings[0])}", best)
+    found = _headline_or_best(readings, reached, lambda r: -r.distance(target),
+                              lambda r: f"{_fmt(r)} reaches {paper.printed} ({tol or 'in the interval'})")
+    if found is not None:
+        return found
     if bound is not None and bound.excludes(target):
         return Verdict("refuted", f"{paper.printed} lies {'below' if bound.side == 'lower' else 'above'} a bound of "
                        f"{bound.value:.4g} that every admissible reading obeys; closest tried: {closest.label} "
@@ -308,12 +305,9 @@ def judge_effect(paper: PaperClaim, readings, *, direction=+1) -> Verdict:
         return min(direction * lo, direction * hi)
 
     resolved = [r for r in readings if r.ci is not None and lower(r) > 0]
-    if readings[0] in resolved:
-        return Verdict("reproduced", f"{readings[0].label}: effect {_fmt(readings[0])} on the claimed side", readings[0])
-    if resolved:
-        best = max(resolved, key=lower)
-        return Verdict("partly reproduced", f"only under another reading: {best.label} ({_fmt(best)}); headline "
-                       f"{readings[0].label} gives {_fmt(readings[0])}", best)
+    found = _headline_or_best(readings, resolved, lower, lambda r: f"effect {_fmt(r)} on the claimed side")
+    if found is not None:
+        return found
     closest = max(readings, key=lambda r: -math.inf if r.value is None else direction * r.value)
     upper = -lower(Reading(closest.label, None if closest.value is None else -closest.value,
                            None if closest.ci is None else (-closest.ci[1], -closest.ci[0])))
@@ -348,12 +342,9 @@ def judge_threshold(paper: PaperClaim, readings, threshold: float, *, below=True
     side = "below" if below else "above"
     words = f" ({criterion})" if criterion else ""
     passing = [r for r in readings if margin(r) > 0]
-    if readings[0] in passing:
-        return Verdict("reproduced", f"{readings[0].label}: {_fmt(readings[0])} lies {side} {threshold:g}{words}", readings[0])
-    if passing:
-        best = max(passing, key=margin)
-        return Verdict("partly reproduced", f"only under another reading: {best.label} ({_fmt(best)}) lies {side} "
-                       f"{threshold:g}{words}; headline {readings[0].label} gives {_fmt(readings[0])}", best)
+    found = _headline_or_best(readings, passing, margin, lambda r: f"{_fmt(r)} lies {side} {threshold:g}{words}")
+    if found is not None:
+        return found
     closest = max(readings, key=margin)
     return Verdict("not reproduced", f"no reading of {len(readings)} lies {side} {threshold:g}{words}; closest: "
                    f"{closest.label} ({_fmt(closest)})", closest)
@@ -450,6 +441,18 @@ def _check_readings(readings) -> tuple[Reading, ...]:
         if not isinstance(r, Reading):
             raise TypeError(f"readings[{k}]: expected a Reading, got {type(r).__name__}")
     return readings
+
+
+def _headline_or_best(readings, passing, score, says):
+    """``reproduced`` if the headline reading passes, ``partly reproduced`` naming the best other
+    passing reading (largest ``score``), else None (the caller says how it was missed)."""
+    if readings[0] in passing:
+        return Verdict("reproduced", f"{readings[0].label}: {says(readings[0])}", readings[0])
+    if passing:
+        best = max(passing, key=score)
+        return Verdict("partly reproduced", f"only under another reading: {best.label}: {says(best)}; "
+                       f"the headline reading {readings[0].label} gives {_fmt(readings[0])}", best)
+    return None
 
 
 def _fmt(r: Reading) -> str:

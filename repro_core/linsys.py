@@ -13,13 +13,19 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .results import to_jsonable
+
 __all__ = [
     "RANK_TOL",
     "PBHMode",
     "pbh_modes",
     "unobservable_modes",
     "uncontrollable_modes",
+    "as_matrix",
+    "as_square",
     "group_identical",
+    "numerical_rank",
+    "distinct_eigenvalues",
     "VerificationReport",
     "block_report",
 ]
@@ -109,10 +115,9 @@ def pbh_modes(A, M, *, kind="observability", tol=RANK_TOL, cluster_atol=1e-7):
     else:
         raise ValueError(f"kind: must be 'observability' or 'controllability', got {kind!r}")
     modes = []
-    for z in _distinct(np.linalg.eigvals(A), cluster_atol):
-        s = np.linalg.svd(stack(z), compute_uv=False)
-        rank = int(np.sum(s > tol * max(1.0, s[0])))
-        modes.append(PBHMode(complex(z), rank, n, float(s[-1]), kind))
+    for z in distinct_eigenvalues(np.linalg.eigvals(A), cluster_atol):
+        rank, smin = numerical_rank(stack(z), tol)
+        modes.append(PBHMode(complex(z), rank, n, smin, kind))
     return modes
 
 
@@ -126,6 +131,60 @@ def uncontrollable_modes(A, B, *, tol=RANK_TOL, cluster_atol=1e-7):
     modes = [m for m in pbh_modes(A, B, kind="controllability", tol=tol, cluster_atol=cluster_atol)
              if not m.full_rank]
     return sorted(modes, key=lambda m: -m.modulus)
+
+
+def as_matrix(x, name: str, shape: tuple[int, int] | None = None) -> np.ndarray:
+    """A real, finite, non-empty 2-D float matrix (optionally of a given shape).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` and what is wrong (complex, non-numeric, not 2-D, empty, wrong
+        shape, NaN or infinite entries).
+    """
+    try:
+        arr = np.asarray(x)
+    except Exception as exc:  # noqa: BLE001
+        raise ValueError(f"{name}: cannot be converted to an array ({exc})") from None
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name}: must be real, got a complex array")
+    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+        raise ValueError(f"{name}: must be a numeric array, got dtype {arr.dtype}")
+    arr = arr.astype(float)
+    if arr.ndim != 2:
+        raise ValueError(f"{name}: must be a 2-D matrix, got {arr.ndim}-D array of shape {arr.shape}")
+    if arr.size == 0:
+        raise ValueError(f"{name}: must not be empty, got shape {arr.shape}")
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinite entries")
+    return arr
+
+
+def as_square(x, name: str) -> np.ndarray:
+    """:func:`as_matrix`, and square."""
+    arr = as_matrix(x, name)
+    if arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name}: must be square, got shape {arr.shape}")
+    return arr
+
+
+def numerical_rank(M, tol=RANK_TOL) -> tuple[int, float]:
+    """Rank of ``M`` (singular values above ``tol * max(1, s_max)``) and its smallest singular value."""
+    s = np.linalg.svd(np.asarray(M), compute_uv=False)
+    if s.size == 0:
+        return 0, 0.0
+    return int(np.sum(s > tol * max(1.0, s[0]))), float(s[-1])
+
+
+def distinct_eigenvalues(values, atol=1e-7) -> list:
+    """The distinct values (first of each cluster closer than ``atol``), real ones as float."""
+    out = []
+    for v in values:
+        if not any(abs(v - w) < atol for w in out):
+            out.append(complex(v) if abs(np.imag(v)) > atol else float(np.real(v)))
+    return out
 
 
 def group_identical(matrices: Sequence[np.ndarray]) -> tuple[list[int], np.ndarray]:
@@ -212,7 +271,7 @@ class VerificationReport:
     def as_dict(self) -> dict:
         """Plain dict for results files."""
         return {
-            "passed": self.passed, "worst_label": _jsonable_label(self.worst_label),
+            "passed": self.passed, "worst_label": to_jsonable(self.worst_label, "worst_label"),
             "worst_eig": self.worst_eig, "worst_rel": self.worst_rel, "threshold": self.threshold,
             "rtol": self.rtol, "n_blocks": self.n_blocks, "min_eig_P": self.min_eig_P,
             "message": self.message,
@@ -254,20 +313,3 @@ def block_report(max_eigs, norms, labels, min_eig_P, rtol, what, **extra) -> Ver
                               int(lam.size), float(min_eig_P), layout, msg, k, **extra)
 
 
-# ----------------------------------------------------------------------------- private
-
-
-def _distinct(values, atol):
-    out = []
-    for v in values:
-        if not any(abs(v - w) < atol for w in out):
-            out.append(complex(v) if abs(np.imag(v)) > atol else float(np.real(v)))
-    return out
-
-
-def _jsonable_label(label):
-    if isinstance(label, tuple | list):
-        return [_jsonable_label(x) for x in label]
-    if isinstance(label, np.generic):
-        return label.item()
-    return label

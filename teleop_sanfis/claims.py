@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from repro_core.claims import (Claim, Reading, judge_effect, judge_threshold, judge_value, untestable)
+from repro_core.claims import Claim, Reading, judge_effect, judge_threshold, judge_value, untestable
 
 from .metrics import confidence_interval
 from .montecarlo import MonteCarloResult

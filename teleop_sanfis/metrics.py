@@ -158,7 +158,6 @@ def passivity_report(run: TeleopRun, cfg: TeleopConfig):
     """
     h = cfg.control_period
     q_m, qd_m = run.state_pair("q_m"), run.state_pair("qd_m")
-    omega = run.state_pair("omega")
     theta = error_signals(run, cfg)["theta"]
     tauhat_m = run.tau_h + run.tau_m - run.taubar_m
     tauhat_s = run.tau_s - run.taubar_s - cfg.wheel_radius * run.traction

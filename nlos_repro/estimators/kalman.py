@@ -62,6 +62,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from repro_core.linsys import as_matrix, as_square
+
 from ..model import output_jacobian, output_map
 from ..smoothing import companion_matrices
 
@@ -378,14 +380,12 @@ class LinearGaussianModel(AdditiveGaussianModel):
     """
 
     def __init__(self, F, B, H, Q, R, initial_mean, initial_cov, *, position_index=None):
-        F = _matrix(F, "F")
+        F = as_square(F, "F")
         n = F.shape[0]
-        if F.shape != (n, n):
-            raise ValueError(f"F: must be square, got shape {F.shape}")
-        B = _matrix(B, "B")
+        B = as_matrix(B, "B")
         if B.shape[0] != n:
             raise ValueError(f"B: expected {n} rows, got shape {B.shape}")
-        H = _matrix(H, "H")
+        H = as_matrix(H, "H")
         if H.shape[1] != n:
             raise ValueError(f"H: expected {n} columns, got shape {H.shape}")
         m = H.shape[0]
@@ -721,17 +721,8 @@ def _std(value, name, length, *, allow_zero):
     return arr
 
 
-def _matrix(value, name):
-    arr = np.array(value, dtype=float)
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: expected a 2-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite")
-    return arr
-
-
 def _covariance(value, name, size, *, definite):
-    arr = _matrix(value, name)
+    arr = as_matrix(value, name)
     if arr.shape != (size, size):
         raise ValueError(f"{name}: expected shape ({size}, {size}), got {arr.shape}")
     if not np.allclose(arr, arr.T, rtol=1e-10, atol=1e-12):

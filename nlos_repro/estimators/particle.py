@@ -53,8 +53,7 @@ from scipy.special import logsumexp
 from scipy.stats import chi2
 
 from ..model import output_jacobian, output_map
-from .kalman import (AdditiveGaussianModel, FilterEstimates, LocalizationModel, check_data,
-                     wrap_angle)
+from .kalman import AdditiveGaussianModel, FilterEstimates, LocalizationModel, check_data, wrap_angle
 
 __all__ = [
     "RegularizedParticleFilter",

@@ -15,8 +15,11 @@ these to check what was drawn.
 
 from __future__ import annotations
 
+from functools import partial
+
 import matplotlib.pyplot as plt
-from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
+
+from repro_core import diagrams
 
 __all__ = ["fig2_block_diagram", "fig2_dimensions", "BLOCKS"]
 
@@ -27,6 +30,8 @@ BLOCKS = ("reference", "controller", "downlink", "actuator_bias", "robot", "rece
 _COLORS = {"reference": "#e8f1fb", "controller": "#e8f1fb", "observer": "#e8f1fb",
            "downlink": "#fdf0e1", "actuator_bias": "#fbe3e3", "sensor_bias": "#fbe3e3",
            "robot": "#e7f5e7", "receivers": "#e7f5e7"}
+_box = partial(diagrams.box, colors=_COLORS, line_fontsize=9.0)
+_arrow = partial(diagrams.arrow, head_size=14)
 
 
 def fig2_dimensions(cfg, filter_sys, tracking_sys):
@@ -149,56 +154,30 @@ def fig2_block_diagram(cfg, filter_sys, tracking_sys, design=None, *, ax=None):
                 rf"$J = {k['J']}$ rules ($\alpha_i$, $\bar{{L}}_i$)"])
 
     # ---- signals
-    _arrow(ax, "reference", (ref["x1"], y_top), (ctrl["x0"], y_top), rf"${Xb}_r$", (0, 0.22))
-    _arrow(ax, "u", (ctrl["x1"], y_top), (down["x0"], y_top), r"$u(t)$", (0, 0.22))
-    _arrow(ax, "u_plus_f", (down["x1"], y_top), (robot["x0"], y_top), r"$u + f$", (0, 0.22))
-    _arrow(ax, "f", (abias["cx"], abias["y0"]), (down["cx"], down["y1"]), r"$f(t)$", (0.45, 0))
+    _arrow(ax, "reference", (ref["x1"], y_top), (ctrl["x0"], y_top), rf"${Xb}_r$", dx=0, dy=0.22)
+    _arrow(ax, "u", (ctrl["x1"], y_top), (down["x0"], y_top), r"$u(t)$", dx=0, dy=0.22)
+    _arrow(ax, "u_plus_f", (down["x1"], y_top), (robot["x0"], y_top), r"$u + f$", dx=0, dy=0.22)
+    _arrow(ax, "f", (abias["cx"], abias["y0"]), (down["cx"], down["y1"]), r"$f(t)$", dx=0.45, dy=0)
     _arrow(ax, "v", (robot["cx"], 9.5), (robot["cx"], robot["y1"]),
-           rf"$v(t) \in {R}^{{{k['n_pose']}}}$", (0.95, 0.25))
-    _arrow(ax, "X", (robot["cx"], robot["y0"]), (rx["cx"], rx["y1"]), r"$X(t)$", (0.45, 0))
-    _arrow(ax, "s", (sbias["cx"], sbias["y1"]), (rx["cx"], rx["y0"]), r"$s(t)$", (0.45, 0))
-    _arrow(ax, "n", (17.8, y_mid), (rx["x1"], y_mid), "", (0, 0))
+           rf"$v(t) \in {R}^{{{k['n_pose']}}}$", dx=0.95, dy=0.25)
+    _arrow(ax, "X", (robot["cx"], robot["y0"]), (rx["cx"], rx["y1"]), r"$X(t)$", dx=0.45, dy=0)
+    _arrow(ax, "s", (sbias["cx"], sbias["y1"]), (rx["cx"], rx["y0"]), r"$s(t)$", dx=0.45, dy=0)
+    _arrow(ax, "n", (17.8, y_mid), (rx["x1"], y_mid), "", dx=0, dy=0)
     ax.text(17.05, y_mid + 0.25, rf"$n(t) \in {R}^{{{k['n_z']}}}$", ha="center", va="bottom",
             fontsize=9, gid="label:n")
-    _arrow(ax, "Z", (rx["x0"], y_mid), (obs["x1"], y_mid), r"$Z(t)$", (0, 0.22))
+    _arrow(ax, "Z", (rx["x0"], y_mid), (obs["x1"], y_mid), r"$Z(t)$", dx=0, dy=0.22)
     ax.text((rx["x0"] + obs["x1"]) / 2, y_mid - 0.25, "WSN up-link", ha="center", va="top",
             fontsize=8.5, style="italic", gid="label:uplink")
     # X_hat from the observer up into the controller; u branched down into the observer
     xh_x = ctrl["x0"] + 0.8
     _arrow(ax, "X_hat", (xh_x, obs["y1"]), (xh_x, ctrl["y0"]),
-           rf"${Xh} = [\hat{{F}};\,\hat{{S}};\,\hat{{X}}]$", (-1.35, 0))
+           rf"${Xh} = [\hat{{F}};\,\hat{{S}};\,\hat{{X}}]$", dx=-1.35, dy=0)
     u_x = (ctrl["x1"] + down["x0"]) / 2
     ax.plot([u_x], [y_top], "ko", ms=4, gid="junction:u")
-    _arrow(ax, "u_to_observer", (u_x, y_top), (u_x, obs["y1"]), r"$u(t)$", (-0.4, -0.3))
+    _arrow(ax, "u_to_observer", (u_x, y_top), (u_x, obs["y1"]), r"$u(t)$", dx=-0.4, dy=-0.3)
     ax.set_title("Fig. 2 (H$\\infty$ paper): NLOS-tolerant localization and reference tracking "
                  "control in a WSN", fontsize=11)
     return fig
 
 
 # ----------------------------------------------------------------------------- private
-
-
-def _box(ax, name, center, width, height, title, lines):
-    """Rounded box with a bold title and math lines; returns its edges."""
-    cx, cy = center
-    x0, y0 = cx - width / 2, cy - height / 2
-    ax.add_patch(FancyBboxPatch((x0, y0), width, height, boxstyle="round,pad=0.02,rounding_size=0.15",
-                                fc=_COLORS.get(name, "white"), ec="0.25", lw=1.2, gid=f"block:{name}"))
-    n = len(lines) + 1
-    step = height / (n + 0.6)
-    ax.text(cx, y0 + height - 0.8 * step, title, ha="center", va="center", fontsize=9.5,
-            weight="bold", gid=f"text:{name}")
-    for i, line in enumerate(lines, start=1):
-        ax.text(cx, y0 + height - (0.8 + i) * step, line, ha="center", va="center",
-                fontsize=9, gid=f"text:{name}")
-    return {"cx": cx, "cy": cy, "x0": x0, "x1": x0 + width, "y0": y0, "y1": y0 + height}
-
-
-def _arrow(ax, name, start, end, label, offset):
-    """Signal arrow from ``start`` to ``end`` with a label at the midpoint + offset."""
-    ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=14, lw=1.3,
-                                 color="0.15", shrinkA=0, shrinkB=1, gid=f"arrow:{name}"))
-    if label:
-        mx, my = (start[0] + end[0]) / 2 + offset[0], (start[1] + end[1]) / 2 + offset[1]
-        ax.text(mx, my, label, ha="center", va="bottom" if offset[1] > 0 else "center",
-                fontsize=9, gid=f"label:{name}")

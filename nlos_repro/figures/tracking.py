@@ -33,20 +33,16 @@ def fig3_biases(run, k=0):
     fh = run.f_hat[k]
     sh = run.s_hat[k]
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for c in range(2):
-        axes[0].plot(t, run.f[:, c], color=f"C{c}", label=f"$f_{c + 1}$")
-        axes[0].plot(t, fh[:, c], color=f"C{c}", ls="--", alpha=0.8, label=rf"$\hat f_{c + 1}$")
-    axes[0].set_ylabel("actuator bias")
-    axes[0].set_ylim(*_robust_limits(np.concatenate([run.f.ravel(), fh.ravel()])))
-    axes[0].legend(ncol=4, fontsize=8)
-    axes[0].set_title("(a) actuator bias f(t) and estimate (channel 1: m/step, channel 2: rad/step)")
-    for c in range(3):
-        axes[1].plot(t, run.s[:, c], color=f"C{c}", label=f"$s_{c + 1}$")
-        axes[1].plot(t, sh[:, c], color=f"C{c}", ls="--", alpha=0.8, label=rf"$\hat s_{c + 1}$")
-    axes[1].set_ylabel("sensor bias (ns)")
-    axes[1].set_ylim(*_robust_limits(np.concatenate([run.s.ravel(), sh.ravel()])))
-    axes[1].legend(ncol=6, fontsize=8)
-    axes[1].set_title("(b) TDOA bias s(t) and estimate")
+    panels = ((run.f, fh, "f", "actuator bias", "(a) actuator bias f(t) and estimate (channel 1: m/step, channel 2: rad/step)"),
+              (run.s, sh, "s", "sensor bias (ns)", "(b) TDOA bias s(t) and estimate"))
+    for ax, (true, est, name, ylabel, title) in zip(axes, panels):
+        for c in range(true.shape[1]):
+            ax.plot(t, true[:, c], color=f"C{c}", label=f"${name}_{c + 1}$")
+            ax.plot(t, est[:, c], color=f"C{c}", ls="--", alpha=0.8, label=rf"$\hat {name}_{c + 1}$")
+        ax.set_ylabel(ylabel)
+        ax.set_ylim(*_robust_limits(np.concatenate([true.ravel(), est.ravel()])))
+        ax.legend(ncol=2 * true.shape[1], fontsize=8)
+        ax.set_title(title)
     axes[1].set_xlabel("t (s)")
     fig.tight_layout()
     return fig

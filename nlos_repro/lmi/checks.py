@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from repro_core.linsys import as_matrix, as_square
+
 __all__ = [
     "PAIRS",
-    "as_matrix",
     "as_matrix_list",
     "check_weight",
     "validate_system",
@@ -22,35 +23,6 @@ __all__ = [
 
 #: The pair conditions of (22): ``"all"`` (Phi_ij, every i, j) or ``"relaxed"``.
 PAIRS = ("all", "relaxed")
-
-
-def as_matrix(x, name: str, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """A real, finite, non-empty 2-D float matrix (optionally of a given shape).
-
-    Raises
-    ------
-    ValueError
-        Naming ``name`` and what is wrong (complex, non-numeric, not 2-D, empty, wrong
-        shape, NaN or infinite entries).
-    """
-    try:
-        arr = np.asarray(x)
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"{name}: cannot be converted to an array ({exc})") from None
-    if np.iscomplexobj(arr):
-        raise ValueError(f"{name}: must be real, got a complex array")
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-        raise ValueError(f"{name}: must be a numeric array, got dtype {arr.dtype}")
-    arr = arr.astype(float)
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: must be a 2-D matrix, got {arr.ndim}-D array of shape {arr.shape}")
-    if arr.size == 0:
-        raise ValueError(f"{name}: must not be empty, got shape {arr.shape}")
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains NaN or infinite entries")
-    return arr
 
 
 def as_matrix_list(C_bars, name: str, n: int) -> list[np.ndarray]:
@@ -112,10 +84,8 @@ def validate_system(A_bar, H_bar, C_bars, Q):
     Q : numpy.ndarray
         Symmetrized.
     """
-    A = as_matrix(A_bar, "A_bar")
+    A = as_square(A_bar, "A_bar")
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A_bar: must be square, got shape {A.shape}")
     H = as_matrix(H_bar, "H_bar")
     if H.shape[0] != n:
         raise ValueError(f"H_bar: expected {n} rows (n = A_bar.shape[0]), got shape {H.shape}")

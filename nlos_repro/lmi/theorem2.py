@@ -50,6 +50,7 @@ from typing import Any, Sequence
 import cvxpy as cp
 import numpy as np
 import scipy.linalg
+
 from repro_core.linsys import VerificationReport, block_report
 
 from .solvers import solve_sdp

@@ -37,9 +37,10 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
-from repro_core.linsys import VerificationReport, block_report, group_identical
 
-from .checks import as_matrix, as_matrix_list, check_pairs, check_rho, check_tol, check_weight, validate_system
+from repro_core.linsys import as_matrix, as_square, block_report, group_identical
+
+from .checks import as_matrix_list, check_pairs, check_rho, check_tol, check_weight, validate_system
 
 __all__ = [
     "DEFAULT_RTOL",
@@ -373,10 +374,8 @@ def rule_unobservable_modes(A_bar, C_bars, Q=None, *, rtol=1e-8):
     reproduction README): ``rule_unobservable_modes(A_bar, C_bars)[0].eigenvalue``
     is 1.
     """
-    A = as_matrix(A_bar, "A_bar")
+    A = as_square(A_bar, "A_bar")
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A_bar: must be square, got shape {A.shape}")
     Cs = as_matrix_list(C_bars, "C_bars", n)
     Qm = None if Q is None else check_weight(Q, n)
     rtol = check_tol(rtol, "rtol")

@@ -62,38 +62,13 @@ The public names of all of them are available from this package.
 """
 
 
-from .as_stated import as_stated_step1, uncontrollable_modes
-from .design import TrackingController, closed_loop_combinations, design_tracking, verify_design
-from .error_model import (coupling_matrix, disturbance_matrix, error_model_expr, error_step_exact,
-                          linear_error_model, robot_frame_error)
-from .observer import (ObserverSystem, ReferencePlan, controller_memberships, controller_rules, observer_system,
-                       reference_plan)
-from .settings import TrackingDesign, TrackingDesignError
-from .simulate import ClosedLoopRun, performance_ratio, simulate_closed_loop, tracking_rmse
+from . import as_stated, design, error_model, observer, settings, simulate
+from .as_stated import *  # noqa: F401,F403
+from .design import *  # noqa: F401,F403
+from .error_model import *  # noqa: F401,F403
+from .observer import *  # noqa: F401,F403
+from .settings import *  # noqa: F401,F403
+from .simulate import *  # noqa: F401,F403
 
-__all__ = [
-    "TrackingDesign",
-    "TrackingDesignError",
-    "ObserverSystem",
-    "ReferencePlan",
-    "TrackingController",
-    "ClosedLoopRun",
-    "error_model_expr",
-    "linear_error_model",
-    "disturbance_matrix",
-    "coupling_matrix",
-    "error_step_exact",
-    "robot_frame_error",
-    "observer_system",
-    "reference_plan",
-    "controller_memberships",
-    "controller_rules",
-    "closed_loop_combinations",
-    "design_tracking",
-    "verify_design",
-    "as_stated_step1",
-    "uncontrollable_modes",
-    "simulate_closed_loop",
-    "performance_ratio",
-    "tracking_rmse",
-]
+#: The union of the modules' public names (each module's ``__all__``).
+__all__ = [name for module in (settings, error_model, observer, design, as_stated, simulate) for name in module.__all__]

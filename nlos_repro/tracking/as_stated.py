@@ -9,6 +9,7 @@ the solver's outcome and the uncontrollable modes (PBH test, :func:`uncontrollab
 from __future__ import annotations
 
 import numpy as np
+
 from repro_core import linsys
 
 from ..augmented import tracking_system

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from repro_core.linsys import VerificationReport
 
 from ..config import SectionV

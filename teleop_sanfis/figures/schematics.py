@@ -20,10 +20,13 @@ Artists carry ``gid`` strings (``"block:<name>"``, ``"arrow:<name>"``, ``"node:<
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Arc, Circle, FancyArrowPatch, FancyBboxPatch, Rectangle
+from matplotlib.patches import Arc, Circle, FancyArrowPatch, Rectangle
+
+from repro_core import diagrams
 
 from ..anfis import ANFIS
 from ..config import TeleopConfig
@@ -246,19 +249,19 @@ def fig2_control_structure(cfg=None, model=None, *, ax=None):
                 [rf"{n_in} inputs, {n_mfs} MFs each, {n_rules} rules",
                  r"Simpson 1/3 weighted error"])
 
-    _arrow(ax, "tau_h", (human["x1"], yf), (master["x0"], yf), r"$\tau_h$", 0.2)
-    _arrow(ax, "q_m", (master["x1"], yf), (net["x0"], yf), r"$q_m, \dot{q}_m$", 0.2)
-    _arrow(ax, "q_m_delivered", (net["x1"], yf), (coord["x0"], yf), r"$q_m, \dot{q}_m$", 0.2)
-    _arrow(ax, "tau_s", (coord["x1"], yf), (slave["x0"], yf), r"$\tau_s$", 0.2)
-    _arrow(ax, "omega", (slave["x0"], yb), (coord["x1"], yb), r"$\omega = \dot{q}_s$", -0.2)
+    _arrow(ax, "tau_h", (human["x1"], yf), (master["x0"], yf), r"$\tau_h$", dy=0.2)
+    _arrow(ax, "q_m", (master["x1"], yf), (net["x0"], yf), r"$q_m, \dot{q}_m$", dy=0.2)
+    _arrow(ax, "q_m_delivered", (net["x1"], yf), (coord["x0"], yf), r"$q_m, \dot{q}_m$", dy=0.2)
+    _arrow(ax, "tau_s", (coord["x1"], yf), (slave["x0"], yf), r"$\tau_s$", dy=0.2)
+    _arrow(ax, "omega", (slave["x0"], yb), (coord["x1"], yb), r"$\omega = \dot{q}_s$", dy=-0.2)
     _arrow(ax, "force_feedback", (coord["x0"], yb), (net["x1"], yb),
-           rf"$-K_f\Theta_s$", -0.2)
-    _arrow(ax, "tau_m", (net["x0"], yb), (master["x1"], yb), r"$\tau_m$", -0.2)
-    _arrow(ax, "haptic", (master["x0"], yb), (human["x1"], yb), "force", -0.2)
-    _arrow(ax, "tau_e", (env["cx"], env["y0"]), (slave["cx"], slave["y1"]), "", 0)
+           rf"$-K_f\Theta_s$", dy=-0.2)
+    _arrow(ax, "tau_m", (net["x0"], yb), (master["x1"], yb), r"$\tau_m$", dy=-0.2)
+    _arrow(ax, "haptic", (master["x0"], yb), (human["x1"], yb), "force", dy=-0.2)
+    _arrow(ax, "tau_e", (env["cx"], env["y0"]), (slave["cx"], slave["y1"]), "", dy=0)
     xf, xd = coord["cx"] - 1.1, coord["cx"] + 1.1
-    _arrow(ax, "features", (xf, coord["y0"]), (xf, comp["y1"]), f"{n_in} features", 0, dx=-0.95)
-    _arrow(ax, "dhat", (xd, comp["y1"]), (xd, coord["y0"]), r"$\hat{d}$", 0, dx=0.3)
+    _arrow(ax, "features", (xf, coord["y0"]), (xf, comp["y1"]), f"{n_in} features", dy=0, dx=-0.95)
+    _arrow(ax, "dhat", (xd, comp["y1"]), (xd, coord["y0"]), r"$\hat{d}$", dy=0, dx=0.3)
     ax.text(master["cx"], 3.4, rf"force feedback gain $K_f = {cfg.force_feedback_gain:g}$"
             "\n" rf"passivity margin $K_f^2/(4 D_m K_s) = {cfg.passivity_margin:.3g}$",
             ha="center", va="center", fontsize=9, gid="label:passivity")
@@ -387,26 +390,5 @@ def fig3_network(model, input_labels=None, *, output_label=r"$\hat{d}$", ax=None
 _COLORS = {"human": "#f3e8fb", "master": "#e8f1fb", "network": "#fdf0e1",
            "coordination": "#e8f1fb", "slave": "#e7f5e7", "environment": "#fbe3e3",
            "sanfis": "#fff7d6"}
-
-
-def _box(ax, name, center, width, height, title, lines):
-    cx, cy = center
-    x0, y0 = cx - width / 2, cy - height / 2
-    ax.add_patch(FancyBboxPatch((x0, y0), width, height, boxstyle="round,pad=0.02,rounding_size=0.15",
-                                fc=_COLORS.get(name, "white"), ec="0.25", lw=1.2, gid=f"block:{name}"))
-    step = height / (len(lines) + 1.6)
-    ax.text(cx, y0 + height - 0.8 * step, title, ha="center", va="center", fontsize=9.5,
-            weight="bold", gid=f"text:{name}")
-    for i, line in enumerate(lines, start=1):
-        ax.text(cx, y0 + height - (0.8 + i) * step, line, ha="center", va="center", fontsize=8.8,
-                gid=f"text:{name}")
-    return {"cx": cx, "cy": cy, "x0": x0, "x1": x0 + width, "y0": y0, "y1": y0 + height}
-
-
-def _arrow(ax, name, start, end, label, dy, dx=0.0):
-    ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=13, lw=1.3,
-                                 color="0.15", shrinkA=0, shrinkB=1, gid=f"arrow:{name}"))
-    if label:
-        mx, my = (start[0] + end[0]) / 2 + dx, (start[1] + end[1]) / 2 + dy
-        va = "bottom" if dy > 0 else "top" if dy < 0 else "center"
-        ax.text(mx, my, label, ha="center", va=va, fontsize=9, gid=f"label:{name}")
+_box = partial(diagrams.box, colors=_COLORS, line_fontsize=8.8)
+_arrow = partial(diagrams.arrow, head_size=13)

@@ -62,28 +62,10 @@ def fig4_coordination_error(runs, method, cfg, reference="baseline"):
     Rows: master ``q_m - q_h`` (mm), slave velocity error ``Theta_s`` (4) (rad/s), slave
     accumulated error ``e_s`` (9) (rad). The reference method (uncompensated) is drawn in grey.
     """
-    errors = {m: metrics.error_signals(r, cfg) for m, r in runs.items()}
     rows = (("q_m", 1e3, "master $q_m - q_h$ (mm)"), ("qd_s", 1.0, "slave $\\Theta_s$ (rad/s)"),
             ("q_s", 1.0, "slave $e_s$ (rad)"))
-    fig, axes = plt.subplots(len(rows), 2, figsize=(11, 6.4), sharex=True)
-    t = runs[method].t
-    for i, (key, scale, label) in enumerate(rows):
-        for j in range(2):
-            ax = axes[i, j]
-            if reference in errors and reference != method:
-                ax.plot(t, scale * errors[reference][key][:, j], color=_COLORS.get(reference, "0.6"),
-                        lw=0.8, label=reference)
-            ax.plot(t, scale * errors[method][key][:, j], color=_COLORS.get(method, "k"), lw=0.9,
-                    label=method)
-            _shade_loose(ax, runs[method], wheel=j)
-            ax.axhline(0.0, color="k", lw=0.5)
-            if j == 0:
-                ax.set_ylabel(label)
-            if i == 0:
-                ax.set_title(f"{_WHEELS[j]} wheel / axis")
-    axes[0, 0].legend(fontsize=7, loc="upper right")
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
+    fig, axes = _wheel_grid(runs, method, cfg, reference, rows, figsize=(11, 6.4), column_title="{} wheel / axis",
+                            zero_line=True, legend_loc="upper right")
     fig.suptitle(f"coordination errors with {method}", y=1.0)
     fig.tight_layout()
     return fig
@@ -91,25 +73,9 @@ def fig4_coordination_error(runs, method, cfg, reference="baseline"):
 
 def fig6_wheel_angle_error(runs, method, cfg, reference="baseline"):
     """Figs. 6/7: wheel slip angle ``theta`` and its rate, right and left, for one method."""
-    errors = {m: metrics.error_signals(r, cfg) for m, r in runs.items()}
-    rows = (("theta", "slip angle $\\theta$ (rad)"), ("theta_dot", "$\\dot\\theta$ (rad/s)"))
-    fig, axes = plt.subplots(2, 2, figsize=(11, 4.6), sharex=True)
-    t = runs[method].t
-    for i, (key, label) in enumerate(rows):
-        for j in range(2):
-            ax = axes[i, j]
-            if reference in errors and reference != method:
-                ax.plot(t, errors[reference][key][:, j], color=_COLORS.get(reference, "0.6"), lw=0.8,
-                        label=reference)
-            ax.plot(t, errors[method][key][:, j], color=_COLORS.get(method, "k"), lw=0.9, label=method)
-            _shade_loose(ax, runs[method], wheel=j)
-            if j == 0:
-                ax.set_ylabel(label)
-            if i == 0:
-                ax.set_title(f"{_WHEELS[j]} wheel")
-    axes[0, 0].legend(fontsize=7, loc="upper left")
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
+    rows = (("theta", 1.0, "slip angle $\\theta$ (rad)"), ("theta_dot", 1.0, "$\\dot\\theta$ (rad/s)"))
+    fig, axes = _wheel_grid(runs, method, cfg, reference, rows, figsize=(11, 4.6), column_title="{} wheel",
+                            zero_line=False, legend_loc="upper left")
     fig.suptitle(f"wheel angle error (slip) with {method}", y=1.0)
     fig.tight_layout()
     return fig
@@ -224,3 +190,28 @@ def _shade_loose(ax, run, wheel=None):
     starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
     for a, b in zip(starts, ends):
         ax.axvspan(run.t[a], run.t[b], color="peru", alpha=0.15, lw=0)
+
+
+def _wheel_grid(runs, method, cfg, reference, rows, *, figsize, column_title, zero_line, legend_loc):
+    """Rows of error signals (key, scale, label) by wheel (columns), the reference method in grey."""
+    errors = {m: metrics.error_signals(r, cfg) for m, r in runs.items()}
+    fig, axes = plt.subplots(len(rows), 2, figsize=figsize, sharex=True)
+    t = runs[method].t
+    for i, (key, scale, label) in enumerate(rows):
+        for j in range(2):
+            ax = axes[i, j]
+            if reference in errors and reference != method:
+                ax.plot(t, scale * errors[reference][key][:, j], color=_COLORS.get(reference, "0.6"), lw=0.8,
+                        label=reference)
+            ax.plot(t, scale * errors[method][key][:, j], color=_COLORS.get(method, "k"), lw=0.9, label=method)
+            _shade_loose(ax, runs[method], wheel=j)
+            if zero_line:
+                ax.axhline(0.0, color="k", lw=0.5)
+            if j == 0:
+                ax.set_ylabel(label)
+            if i == 0:
+                ax.set_title(column_title.format(_WHEELS[j]))
+    axes[0, 0].legend(fontsize=7, loc=legend_loc)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    return fig, axes

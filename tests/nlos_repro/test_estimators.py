@@ -8,11 +8,21 @@ import pytest
 from nlos_repro import model as robot
 from nlos_repro.config import SectionV
 from nlos_repro.estimators.bounds import posterior_crlb
-from nlos_repro.estimators.kalman import (ExtendedKalmanFilter, LinearGaussianModel, LocalizationModel,
-                                          UnscentedKalmanFilter, wrap_angle)
-from nlos_repro.estimators.particle import (HybridParticleFIRFilter, RegularizedParticleFilter,
-                                            effective_sample_size, finite_memory_pose_estimate, rpf_bandwidth,
-                                            systematic_resample)
+from nlos_repro.estimators.kalman import (
+    ExtendedKalmanFilter,
+    LinearGaussianModel,
+    LocalizationModel,
+    UnscentedKalmanFilter,
+    wrap_angle,
+)
+from nlos_repro.estimators.particle import (
+    HybridParticleFIRFilter,
+    RegularizedParticleFilter,
+    effective_sample_size,
+    finite_memory_pose_estimate,
+    rpf_bandwidth,
+    systematic_resample,
+)
 from nlos_repro.scenario import simulate_localization
 
 CFG = SectionV()

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-import sympy as sp
 
 from nlos_repro import model
 from nlos_repro.config import SectionV

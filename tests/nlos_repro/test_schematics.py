@@ -13,8 +13,12 @@ from nlos_repro.config import SectionV  # noqa: E402
 from nlos_repro.figures.schematics import BLOCKS, fig2_block_diagram, fig2_dimensions  # noqa: E402
 from teleop_sanfis.anfis import ANFIS  # noqa: E402
 from teleop_sanfis.config import TeleopConfig  # noqa: E402
-from teleop_sanfis.figures.schematics import (compensator_input_labels, fig1_path_following,  # noqa: E402
-                                              fig2_control_structure, fig3_network)
+from teleop_sanfis.figures.schematics import (  # noqa: E402
+    compensator_input_labels,
+    fig1_path_following,
+    fig2_control_structure,
+    fig3_network,
+)
 
 
 def _gids(fig, prefix):

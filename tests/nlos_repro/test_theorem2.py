@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 import pytest
-from repro_core.linsys import VerificationReport
 
+from nlos_repro import tracking as tr
 from nlos_repro.config import SectionV
 from nlos_repro.lmi.theorem2 import (
     design_step1,
@@ -16,7 +16,7 @@ from nlos_repro.lmi.theorem2 import (
     verify_theorem2,
 )
 from nlos_repro.lmi.verify import LMIInfeasibleError, LMIVerificationError
-from nlos_repro import tracking as tr
+from repro_core.linsys import VerificationReport
 
 
 def _rand(rng, *shape):

@@ -7,7 +7,7 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from repro_core.paths import ROOT, BUILD_ENV, QUICK_ENV
+from repro_core.paths import BUILD_ENV, ROOT
 
 # Notebooks whose results are compared across two runs (cheap ones; each runs twice here).
 CHECKED = ["01_model.ipynb", "04_teleop_sanfis.ipynb"]

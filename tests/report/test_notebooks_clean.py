@@ -1,13 +1,11 @@
 """Notebooks are kept in git without outputs, declare what they reproduce, and state it."""
 
 import json
-from pathlib import Path
 
 import nbformat
 import pytest
 
 from repro_core.paths import ROOT
-
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
 TARGETS = {t["id"] for t in json.loads((ROOT / "report" / "targets.json").read_text())["targets"]}

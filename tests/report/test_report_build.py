@@ -11,7 +11,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from repro_core.paths import ROOT, BUILD_ENV, QUICK_ENV
+from repro_core.paths import BUILD_ENV, QUICK_ENV, ROOT
 
 BUILD = ROOT / "report" / "build.py"
 

@@ -1,11 +1,10 @@
 """Results JSON: deterministic, rounded, refuses NaN, never half-written."""
 
 import json
+from functools import partial
 
 import numpy as np
 import pytest
-
-from functools import partial
 
 from repro_core import results as core_results
 from repro_core.results import SchemaError, check_document, read_results, to_jsonable

@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 
 from teleop_sanfis import quadrature
-from teleop_sanfis.anfis import (ANFIS, NotFittedError, _next_step_size,
-                                 average_percentage_error, generalized_bell, ndei, rmse)
+from teleop_sanfis.anfis import (
+    ANFIS,
+    NotFittedError,
+    _next_step_size,
+    average_percentage_error,
+    generalized_bell,
+    ndei,
+    rmse,
+)
 from teleop_sanfis.validation import sinc_benchmark_data, three_input_benchmark_data
 
 

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from teleop_sanfis.quadrature import (QUADRATURE_RULES, RunningIntegral, check_rule, cumulative,
-                                      integrate, weights)
+from teleop_sanfis.quadrature import QUADRATURE_RULES, RunningIntegral, check_rule, cumulative, integrate, weights
 
 H = 0.37            # deliberately not a "nice" spacing
 T0 = 0.3            # and an off-origin start

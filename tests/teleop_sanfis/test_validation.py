@@ -4,8 +4,12 @@ import numpy as np
 import pytest
 
 from teleop_sanfis.anfis import ANFIS, average_percentage_error, rmse
-from teleop_sanfis.validation import (mackey_glass_benchmark_data, mackey_glass_series, sinc_benchmark_data,
-                                      three_input_benchmark_data)
+from teleop_sanfis.validation import (
+    mackey_glass_benchmark_data,
+    mackey_glass_series,
+    sinc_benchmark_data,
+    three_input_benchmark_data,
+)
 
 
 def test_benchmark_generators_match_jang_setups():
