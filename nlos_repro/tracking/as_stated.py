@@ -8,6 +8,8 @@ the solver's outcome and the uncontrollable modes (PBH test, :func:`uncontrollab
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from repro_core import linsys
@@ -17,7 +19,7 @@ from ..config import SectionV
 from ..fuzzy import build_ts_model
 from ..lmi.theorem2 import design_step1
 
-__all__ = ["uncontrollable_modes", "as_stated_step1"]
+__all__ = ["uncontrollable_modes", "as_stated_step1", "as_stated_table"]
 
 
 def uncontrollable_modes(A, B, *, rtol=1e-9):
@@ -83,3 +85,36 @@ def as_stated_step1(cfg: SectionV, *, rules="all", q1=None, r=None, w_floor=0.0,
                        solver=solver, strict=False, margin=0.0)
     modes = [[m for m in uncontrollable_modes(A, B) if m.modulus >= 1 - 1e-9] for A, B in zip(A_list, B_list)]
     return {"step1": res, "uncontrollable": modes, "n_states": n, "Q1": Q1, "R": R}
+
+
+def as_stated_table(cases):
+    """Step 1 (49) as printed for several cases, one row each (the notebook's table).
+
+    Parameters
+    ----------
+    cases : sequence of (str, SectionV, str, float)
+        ``(coefficients label, configuration, rules ("one" or "all"), lower bound on W1)``.
+
+    Returns
+    -------
+    list of dict
+        Per case: the solver attempts and accepted status, min eig and condition number of W1,
+        the outcome of the independent check of (46), the uncontrollable modes with |z| >= 1,
+        and the wall-clock time (``"time s"``; shown, never stored).
+    """
+    rows = []
+    for name, cfg, rules, floor in cases:
+        t0 = time.perf_counter()
+        out = as_stated_step1(cfg, rules=rules, w_floor=floor)
+        s1 = out["step1"]
+        check = ("passed" if s1.ok else "FAILED") + (f", worst lambda_max = {s1.verification.worst_eig:.3g}"
+                                                     if s1.verification else ", W1 singular: no P1")
+        rows.append({
+            "coefficients": name, "rules": rules, "W1 floor": floor,
+            "attempts": "; ".join(f"{a.solver}: {a.status}" for a in s1.attempts),
+            "accepted status": s1.status, "min eig W1": s1.min_eig_W1, "cond W1": s1.cond_W1, "(46) check": check,
+            "uncontrollable |z|>=1 (z, dim)": "; ".join(f"{m.eigenvalue.real:.4g} (dim {m.deficiency})"
+                                                        for m in out["uncontrollable"][0]),
+            "time s": time.perf_counter() - t0,
+        })
+    return rows

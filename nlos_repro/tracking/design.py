@@ -78,6 +78,35 @@ class TrackingController:
         out[n1 + 3:, n1 + 3:] = self.Q2
         return out
 
+    def summary(self) -> dict:
+        """The design in words and numbers, for a notebook table (wall-clock times included)."""
+        return {"rho*": self.rho, "Step 1 solver": f"{self.step1.solver} ({self.step1.status})",
+                "Step 1 check of (46)": self.step1.verification.message,
+                "min eig W1 / cond W1": f"{self.step1.min_eig_W1:.4g} / {self.step1.cond_W1:.4g}",
+                "Step 2 solver": f"{self.step2.solver} ({self.step2.status}), {self.step2.n_lmis} LMI blocks",
+                "check of (43)": self.verification.message,
+                "design time s": self.design_time, "verification time s": self.verify_time}
+
+    def to_payload(self) -> dict:
+        """Everything needed to re-check (43) outside the package, for ``theorem2.json``
+        (schema in ``report/README.md``; no wall-clock times)."""
+        obs = self.observer
+        return {
+            "rho": self.rho,
+            "A_bar": obs.A, "B_bar": obs.B, "C_bar": obs.C, "c_offset": obs.c_offset, "H_bar": obs.H, "N_bar": obs.N,
+            "error_model": {"rule_points": self.rule_points, "A": self.A_e, "B": self.B_e,
+                            "premises": ["dd_r (m/step)", "dth_r (rad/step)"]},
+            "K": self.K, "L": self.L, "A_r_bar": self.A_r, "B_r_bar": self.B_r,
+            "P1": self.P1, "P2": self.P2, "P3": self.P3, "Q1": self.Q1, "Q2": self.Q2, "R": self.R,
+            "closed_loop_state": ["e (3)", "X_r (3)", "e_bar (23)"], "closed_loop_disturbance": ["v_bar (12)", "r (3)"],
+            "pairs": {"controller": "all (k, l)", "observer": "all (i, j)", "n_blocks": self.verification.n_blocks,
+                      "observer_gain_groups": obs.gain_group},
+            "solver": {"step1": self.step1.solver, "step1_status": self.step1.status, "step2": self.step2.solver,
+                       "step2_status": self.step2.status, "step2_method": self.design.step2_method},
+            "verification": self.verification.as_dict(),
+            "step1_verification": self.step1.verification.as_dict(),
+        }
+
 
 def closed_loop_combinations(ctrl: "TrackingController | dict", *, all_pairs=True):
     """Matrices of (41) for every (controller pair (k, l), observer pair (i, j)).

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from repro_core.stats import t_interval
+
 from ..config import SectionV
 from ..model import motion, output_map
 from ..scenario import episode_signal, sensor_bias
@@ -21,7 +23,13 @@ from .design import TrackingController
 from .error_model import robot_frame_error
 from .observer import ReferencePlan, reference_plan
 
-__all__ = ["ClosedLoopRun", "simulate_closed_loop", "performance_ratio", "tracking_rmse"]
+__all__ = ["ClosedLoopRun", "simulate_closed_loop", "performance_ratio", "RATIO_READINGS", "ratio_summaries",
+           "tracking_rmse"]
+
+#: The readings of (61): key of :func:`performance_ratio` and its label, the form of (42) first.
+RATIO_READINGS = (("corrected", "(61) corrected / (42): (N - V0) / D"), ("printed", "(61) as printed: (N - 2 V0) / D"),
+                  ("no_initial", "N / D"), ("printed_vbar", "as printed, over v_bar only"),
+                  ("corrected_vbar", "corrected, over v_bar only"), ("no_initial_vbar", "N / D_v"))
 
 
 @dataclass(frozen=True)
@@ -230,6 +238,22 @@ def performance_ratio(run: ClosedLoopRun, ctrl: TrackingController):
         "printed_vbar": (N - 2 * V0) / D_v, "corrected_vbar": (N - V0) / D_v, "no_initial_vbar": N / D_v,
         "N": N, "V0": V0, "D": D, "D_v": D_v,
     }
+
+
+def ratio_summaries(ratios):
+    """Monte Carlo mean and t-interval of every reading of (61).
+
+    Parameters
+    ----------
+    ratios : dict
+        Output of :func:`performance_ratio`.
+
+    Returns
+    -------
+    dict
+        ``{label: repro_core.stats.MeanInterval}`` in the order of :data:`RATIO_READINGS`.
+    """
+    return {label: t_interval(ratios[key]) for key, label in RATIO_READINGS}
 
 
 def tracking_rmse(run: ClosedLoopRun, *, start=0):
