@@ -61,6 +61,18 @@ class FilterDesign:
         """L_i stacked: (J, n, 4)."""
         return np.stack(self.result.L)
 
+    def to_payload(self) -> dict:
+        """Everything needed to re-check (22) outside the package, for ``theorem1.json``
+        (schema in ``report/README.md``; no wall-clock times)."""
+        res, v = self.result, self.result.verification
+        return {
+            "rho": res.rho, "Q": self.Q, "P": res.P, "A_bar": self.system.A_bar, "H_bar": self.system.H_bar,
+            "C_bar": list(self.system.C_bar), "L": list(res.L), "pairs": res.pairs, "solver": res.solver,
+            "status": res.status, "share_gains": res.share_gains, "n_lmis": res.n_lmis,
+            "verification": {"passed": v.passed, "worst_relative": v.worst_rel, "rtol": v.rtol,
+                             "worst_pair": list(v.worst_pair), "block_max_eig": v.block_max_eig},
+        }
+
 
 def design_filters(cfg: SectionV, ts: TSModel, *, pairs="all", solver=None, include_pose_only=True):
     """Theorem 1 designs for the filter with and without the smoothing model.
