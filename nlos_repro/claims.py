@@ -39,7 +39,7 @@ __all__ = [
 _PROPOSED = "H-inf smoothing (predicted)"
 
 
-def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep=(), pcrlb=None,
+def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep=(), pcrlb=None, bounds=None,
                          page="02_localization_filter", cell_tag="claims"):
     """The three claims about (62): 0.2874 for filter (15), 3.0207 for the PF, "about 90 % lower".
 
@@ -53,12 +53,16 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     rng : numpy.random.Generator
         For the bootstrap interval of the reduction 1 - (62)_proposed / (62)_PF.
     alternatives : dict, optional
-        ``{reading label: {filter label: value}}`` from other readings of the set-up (e.g. the
-        heading noise read as 1 rad).
+        ``{reading label: {filter label: value or MeanInterval}}`` from other readings of the
+        set-up (the reading space of :mod:`nlos_repro.readings`, the heading noise read as 1 rad).
     pf_sweep : sequence of dict
         Rows ``{"particles", "roughening", "filtered", "predicted"}`` of the PF settings sweep.
     pcrlb : dict, optional
         Time-averaged PCRLB rows (position RMSE), quoted as context in the reasons.
+    bounds : dict, optional
+        ``{reading label: bound row}`` of :func:`nlos_repro.readings.reading_space`: says under
+        how many readings the predicted bound (mean-error form) lies below the printed value,
+        i.e. where a miss is the filter's and not the information's.
 
     Returns
     -------
@@ -69,11 +73,19 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     hinf = [k for k in summaries if k.startswith("H-inf")]
     readings = [_reading(_PROPOSED, summaries[_PROPOSED], "filter (15) with the smoothing model: a one-step predictor")]
     readings += [_reading(k, summaries[k]) for k in hinf if k != _PROPOSED]
-    readings += [Reading(f"{k}, {alt}", v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("H-inf")]
+    readings += [_alternative(k, alt, v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("H-inf")]
     context = "" if pcrlb is None else (f"context: the predicted PCRLB on the position RMSE is "
                                          f"{pcrlb['PCRLB pose model, predicted']:.3f} m (an RMSE, not a mean error)")
+    if bounds:
+        key = "PCRLB predicted, mean-error form"
+        value = claim("avgerr_proposed").value
+        below = [r for r, b in bounds.items() if b[key] < value]
+        lowest = min(bounds, key=lambda r: bounds[r][key])
+        context += (f"; the one-step predicted PCRLB in mean-error form lies below {value:g} m under {len(below)} of "
+                    f"{len(bounds)} noise readings (lowest {bounds[lowest][key]:.3f} m, {lowest}): there the miss is "
+                    "filter (15)'s, not the information's")
     proposed = _claim("avgerr_proposed", readings, judge_value(claim("avgerr_proposed"), readings, rel_tol=rel),
-                      page, cell_tag, context)
+                      page, cell_tag, context.lstrip("; "))
 
     pf_labels = [k for k in summaries if k.startswith(("PF ", "PF/FIR "))]
     head = "PF pose (filtered)"
@@ -81,7 +93,7 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     pf_read += [_reading(k, summaries[k]) for k in pf_labels if k != head]
     pf_read += [Reading(f"PF pose ({est}), {r['particles']} particles, roughening {'on' if r['roughening'] else 'off'}",
                         r[est]) for r in pf_sweep for est in ("filtered", "predicted")]
-    pf_read += [Reading(f"{k}, {alt}", v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("PF")]
+    pf_read += [_alternative(k, alt, v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("PF")]
     pf = _claim("avgerr_pf", pf_read, judge_value(claim("avgerr_pf"), pf_read, rel_tol=rel), page, cell_tag)
 
     def reduction(a, b, axis=-1):
@@ -94,6 +106,11 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     for a, b, note in pairs:
         iv = bootstrap_interval((per_run[a], per_run[b]), rng, statistic=reduction, paired=True)
         red.append(Reading(f"{a} vs {b}", iv.mean, iv.ci, f"{note}; paired BCa bootstrap over runs"))
+    for alt, vals in alternatives.items():
+        for a, b in ((_PROPOSED, "PF pose (predicted)"), (_PROPOSED, "PF pose (filtered)")):
+            if a in vals and b in vals:
+                red.append(Reading(f"{a} vs {b}, {alt}", 1.0 - _value(vals[a]) / _value(vals[b]), None,
+                                   "ratio of the Monte Carlo means"))
     verdict = judge_value(claim("avgerr_reduction"), red, abs_tol=CRITERIA["reduction_abs_tol"][0])
     reduction_claim = Claim(claim("avgerr_reduction"), verdict, tuple(red), f"{100 * red[0].value:.0f}%", page, cell_tag)
     return [proposed, pf, reduction_claim]
@@ -195,6 +212,16 @@ def remark1_claim(fits, *, page="06_sensitivity", cell_tag="remark1"):
 
 def _reading(label, summary, note=""):
     return Reading(label, summary.mean, summary.ci, note)
+
+
+def _value(v):
+    return v.mean if hasattr(v, "mean") else float(v)
+
+
+def _alternative(filter_label, reading_label, v):
+    """A reading of another set-up: a MeanInterval (with its interval) or a bare value."""
+    ci = getattr(v, "ci", None)
+    return Reading(f"{filter_label}, {reading_label}", _value(v), ci)
 
 
 def _claim(key, readings, verdict, page, cell_tag, context=""):

@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import ellipe
 
 from .kalman import AdditiveGaussianModel, LocalizationModel
 
@@ -87,6 +88,32 @@ class PosteriorCRLB:
     def predicted_position_rmse(self) -> np.ndarray:
         """Same for the one-step prediction, shape (T+1,)."""
         return _position_rmse(self.predicted_covariance, self.position_index)
+
+    def gaussian_mean_error(self, *, predicted=False) -> np.ndarray:
+        """E||e|| of a position error e ~ N(0, P_pos) with P_pos the bound's position block, shape (T+1,).
+
+        The mean error (62) that an estimator *attaining* the bound with Gaussian errors would
+        show: the mean-error form of the bound, to compare like with like with (62). It is
+        not a lower bound on the mean error of every estimator (an error distribution with the
+        same covariance but heavier tails has a smaller mean norm); for a 2-D Gaussian with
+        position-block eigenvalues a >= b it is sqrt(2 a / pi) E(1 - b / a), with E the
+        complete elliptic integral of the second kind.
+        """
+        cov = self.predicted_covariance if predicted else self.covariance
+        idx = np.asarray(self.position_index)
+        if idx.size != 2:
+            raise ValueError(f"position_index: the mean-error form needs a 2-D position, got {idx.size} entries")
+        block = cov[:, idx[:, None], idx[None, :]]
+        lam = np.linalg.eigvalsh(0.5 * (block + np.swapaxes(block, 1, 2)))
+        a, b = np.maximum(lam[:, 1], 1e-300), np.clip(lam[:, 0], 0.0, None)
+        return np.sqrt(2.0 * a / np.pi) * ellipe(1.0 - b / a)
+
+    def average_gaussian_mean_error(self, *, predicted=False, start=1):
+        """Time average over t = start..T of :meth:`gaussian_mean_error` (the form of (62))."""
+        values = self.gaussian_mean_error(predicted=predicted)
+        if not (0 <= int(start) < values.size):
+            raise ValueError(f"start: must lie in [0, {values.size - 1}], got {start!r}")
+        return float(values[int(start):].mean())
 
     def average_position_rmse(self, *, predicted=False, start=1):
         """Time average over t = start..T of the position RMSE bound (the paper averages (62)

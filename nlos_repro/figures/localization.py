@@ -18,6 +18,7 @@ __all__ = [
     "fig8_trajectories",
     "fig9_position_error",
     "error_bars_figure",
+    "reading_space_figure",
 ]
 
 
@@ -107,7 +108,7 @@ def error_bars_figure(summaries, *, reference_lines=None, xlabel="average locali
     Parameters
     ----------
     summaries : dict
-        ``{label: MonteCarloSummary}``.
+        ``{label: repro_core.stats.MeanInterval}``.
     reference_lines : dict, optional
         ``{label: value}`` drawn as vertical lines (the paper's numbers, a bound).
     """
@@ -127,3 +128,41 @@ def error_bars_figure(summaries, *, reference_lines=None, xlabel="average locali
         ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig
+
+
+def reading_space_figure(space, paper_values, *, filters=("H-inf smoothing (predicted)", "H-inf no_smoothing (predicted)",
+                                                       "EKF pose (predicted)", "EKF pose (filtered)",
+                                                       "PF pose (predicted)", "PF pose (filtered)")):
+    """(62) of the filters and the PCRLB (mean-error form) across the readings of the noise.
+
+    Parameters
+    ----------
+    space : dict
+        ``{reading label: row}`` of :func:`nlos_repro.readings.reading_space`.
+    paper_values : dict
+        ``{label: value}`` drawn as horizontal lines (the paper's 0.2874 and 3.0207).
+    filters : sequence of str
+        Filter labels to draw (with 95 % intervals).
+    """
+    labels = list(space)
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(11, 4.2))
+    for k, name in enumerate(filters):
+        s = [space[r]["filters"][name] for r in labels]
+        mean = np.array([v.mean for v in s])
+        err = np.array([[v.mean - v.low for v in s], [v.high - v.mean for v in s]])
+        ax.errorbar(x + 0.06 * (k - len(filters) / 2), mean, yerr=err, fmt="o", ms=4, capsize=2,
+                    color=f"C{k}", label=name)
+    for name, marker in (("PCRLB predicted, mean-error form", "_"), ("PCRLB filtered, mean-error form", "x")):
+        ax.plot(x, [space[r]["bounds"][name] for r in labels], marker, color="k", ms=14 if marker == "_" else 6,
+                mew=2, ls="none", label=name)
+    for k, (name, value) in enumerate(paper_values.items()):
+        ax.axhline(value, color=("tab:red", "tab:purple")[k % 2], lw=1.2, alpha=0.8, label=f"paper: {name}")
+    ax.set_yscale("log")
+    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
+    ax.set(ylabel="average localization error (62) (m)")
+    ax.grid(axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return fig
+

@@ -361,3 +361,16 @@ def test_bad_input_raises_naming_the_argument(short_scenario):
         systematic_resample(np.array([[0.5, 0.6]]), np.random.default_rng(0))
     with pytest.raises(ValueError, match="R"):
         LinearGaussianModel(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(2), -np.eye(2), np.zeros(2), np.eye(2))
+
+
+def test_mean_error_form_of_the_bound_matches_the_mean_norm_of_gaussian_samples():
+    from nlos_repro.estimators.bounds import PosteriorCRLB
+
+    cov = np.array([[[4.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]])
+    bound = PosteriorCRLB(np.linalg.inv(cov), np.linalg.inv(cov), (0, 1))
+    samples = np.random.default_rng(0).multivariate_normal(np.zeros(2), cov[0, :2, :2], size=400_000)
+    mean_norm = np.linalg.norm(samples, axis=1).mean()
+    got = bound.gaussian_mean_error()
+    assert got[0] == pytest.approx(mean_norm, rel=5e-3)
+    assert got[1] == pytest.approx(np.sqrt(np.pi / 2), rel=1e-12)  # Rayleigh mean for unit variances
+    assert bound.average_gaussian_mean_error(start=0) == pytest.approx(got.mean())
