@@ -1,0 +1,42 @@
+"""The reading space of the localization claims."""
+
+import numpy as np
+import pytest
+
+from nlos_repro import fuzzy, localization, readings
+from nlos_repro.config import SectionV
+
+
+@pytest.fixture(scope="module")
+def setup():
+    cfg = SectionV(horizon=60, nlos_episodes=((2, 10.0, 30.0, 2.0),), actuator_episodes=())
+    ts = fuzzy.build_ts_model(cfg, n_grid=61)
+    return cfg, ts, localization.design_filters(cfg, ts)
+
+
+def test_readings_sweep_sigma_v_and_the_nlos_magnitude(setup):
+    cfg = setup[0]
+    space = readings.noise_readings(cfg, sigmas=(1.0, 0.1), nlos=(1.0, 0.0))
+    assert [label for label, _ in space] == ["sigma_v = 1 m/step", "sigma_v = 0.1 m/step",
+                                             "sigma_v = 1 m/step, NLOS x0", "sigma_v = 0.1 m/step, NLOS x0"]
+    assert space[1][1]["sigma_v"] == (0.1, 0.1, cfg.sigma_v[2])
+    assert all(ep[3] == 0.0 for ep in space[3][1]["nlos_episodes"])
+
+
+def test_a_smaller_process_noise_lowers_the_predicted_bound_and_the_rows_are_reproducible(setup):
+    cfg, ts, designs = setup
+    picks = readings.noise_readings(cfg, sigmas=(1.0, 0.1), nlos=(0.0,))
+    a = readings.reading_space(cfg, designs, ts, 3, np.random.default_rng(4), readings=picks, n_particles=50)
+    b = readings.reading_space(cfg, designs, ts, 3, np.random.default_rng(4), readings=picks, n_particles=50)
+    rows = list(a.values())
+    key = "PCRLB predicted, mean-error form"
+    assert rows[1]["bounds"][key] < 0.5 * rows[0]["bounds"][key]
+    assert rows[0]["bounds"][key] < rows[0]["bounds"]["PCRLB predicted, RMSE"]  # mean norm below the RMS
+    assert {"H-inf smoothing (predicted)", "EKF pose (filtered)", "PF pose (predicted)"} <= set(rows[0]["filters"])
+    assert a[picks[0][0]]["filters"]["PF pose (filtered)"] == b[picks[0][0]]["filters"]["PF pose (filtered)"]
+
+
+def test_reading_row_refuses_something_that_is_not_a_design(setup):
+    cfg, ts, _ = setup
+    with pytest.raises(TypeError, match="FilterDesign"):
+        readings.reading_row(cfg, {"smoothing": object()}, ts, {}, 2, np.random.default_rng(0))
