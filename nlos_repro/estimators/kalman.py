@@ -25,14 +25,12 @@ This module holds what every estimator of :mod:`nlos_repro.estimators` shares:
 
 Why not filterpy
 ----------------
-filterpy's :class:`~filterpy.kalman.UnscentedKalmanFilter` runs one trajectory at a time,
-one Python call per step, and its ``update`` reuses the sigma points propagated by
-``predict`` (``sigmas_f``) instead of drawing new ones from the predicted covariance, so the
-process noise Q does not enter the cross-covariance P_xz. The filters here are small
-vectorised implementations that run all Monte Carlo runs at once (arrays with a leading run
-axis) and redraw the sigma points for the update. The test suite checks the UKF against
-filterpy's with its sigma points redrawn after ``predict`` (then the two algorithms
-coincide) and both filters against the Kalman filter on a linear model.
+filterpy's :class:`~filterpy.kalman.UnscentedKalmanFilter` (2.0.0) is the same algorithm:
+its ``predict`` redraws the sigma points from the predicted mean and covariance, as the
+UKF here does. But it runs one trajectory at a time, one Python call per step; the filters
+here are small vectorised implementations that run all Monte Carlo runs at once (arrays with
+a leading run axis). The test suite checks the UKF against filterpy's on the same model
+(agreement to 1e-9) and both filters against the Kalman filter on a linear model.
 
 Heading angles
 --------------
@@ -556,8 +554,8 @@ class UnscentedKalmanFilter:
     x and x +- columns of chol((n + lambda) P), W_m0 = lambda / (n + lambda),
     W_c0 = W_m0 + 1 - alpha^2 + beta, W_i = 1 / (2 (n + lambda)). Additive noise: Q is added
     after the time update, R after the measurement transform, and the sigma points are
-    redrawn from (x_hat(t|t-1), P(t|t-1)) for the update (filterpy reuses the propagated
-    ones). On a linear model it is the Kalman filter.
+    redrawn from (x_hat(t|t-1), P(t|t-1)) for the update (as filterpy's ``predict`` does).
+    On a linear model it is the Kalman filter.
 
     Parameters
     ----------

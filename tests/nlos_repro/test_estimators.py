@@ -141,7 +141,7 @@ def test_kalman_filters_equal_the_kalman_filter_on_a_linear_model(filter_cls):
     np.testing.assert_allclose(est.predicted_covariances, Pp, rtol=1e-9, atol=1e-10)
 
 
-def test_ukf_matches_filterpy_with_redrawn_sigma_points(short_scenario):
+def test_ukf_matches_filterpy(short_scenario):
     filterpy = pytest.importorskip("filterpy.kalman")
     lm = LocalizationModel.from_config(SHORT, "pose")
     Z, U = short_scenario.measurements[:1, :25], short_scenario.inputs[:1, :24]
@@ -152,10 +152,10 @@ def test_ukf_matches_filterpy_with_redrawn_sigma_points(short_scenario):
                                          residual_z=np.subtract)  # innovations here stay below pi
     ukf.x, ukf.P, ukf.Q, ukf.R = lm.initial_mean.copy(), lm.initial_cov.copy(), lm.process_cov, lm.noise_cov
     theirs = []
+    ukf.sigmas_f = points.sigma_points(ukf.x, ukf.P)  # the first update comes before any predict
     for t in range(Z.shape[1]):
         if t:
-            ukf.predict(u=U[0, t - 1])
-        ukf.sigmas_f = points.sigma_points(ukf.x, ukf.P)  # redraw, as our UKF does
+            ukf.predict(u=U[0, t - 1])  # filterpy redraws the sigma points from (x, P) here
         ukf.update(Z[0, t])
         theirs.append(ukf.x.copy())
     np.testing.assert_allclose(ours.states[0], np.array(theirs), rtol=1e-9, atol=1e-9)
