@@ -228,8 +228,30 @@ def deviations(cfg: SectionV | None = None) -> list[Deviation]:
             "With sum a_i = 1 the companion matrix A_s has eigenvalue 1, shared with the pose "
             "block I_3: Lemma 1's condition eig(A_s) and eig(I_3) disjoint fails, a constant "
             "bias and a constant position offset give the same output, and (11) is not "
-            "observable (model notebook, observability section). Scaling below 1 is the "
-            "smallest change that makes the model observable.",
+            "observable (model notebook, observability section). Scaling below 1 makes the model "
+            "observable, at a price: rho* of Theorem 1 grows without bound as the scale tends to 1 "
+            "(notebook 6 measures it at several scales).",
+        ),
+        Deviation(
+            "(no field: Theorem 1 gains)", "(14)-(15), (22)-(23)",
+            "one gain L_i per rule; (11) writes A_bar without a rule index while (26) has A_bar_i",
+            "one common gain L for all rules (the optimum of (23) has L_i = L, shown in notebook 2)",
+            "In (22) A_bar does not depend on the rule, which the reduction to one gain relies on; "
+            "the filter (15) is then a linear observer whose memberships only blend the offsets c_i.",
+        ),
+        Deviation(
+            "(no field: premise of filter (15))", "(14)-(15)",
+            "memberships alpha_i(X(t)) of the true state",
+            "alpha_i evaluated at the estimate X_hat(t) (the filter cannot use the true state)",
+            "The paper does not say how the filter evaluates its premises; the true state is not "
+            "measurable.",
+        ),
+        Deviation(
+            "(no field: actuator bias in the localization study)", "Figs. 8-9, (24)",
+            "Figs. 8-9 come from the closed loop, with the actuator bias f(t) of Fig. 3(a)",
+            "the localization study (notebook 2) runs without f; f enters the tracking study (notebook 3)",
+            "The localization filter (11) has no actuator-bias state: f would be the same "
+            "unmodelled input disturbance for every localizer compared.",
         ),
         Deviation(
             "a_paper (monotonicity)", "note (I) after (8)", "a_i >= a_{i-1} >= 0 (increasing with lag)",

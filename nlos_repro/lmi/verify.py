@@ -52,6 +52,7 @@ __all__ = [
     "theorem1_block",
     "verify_theorem1",
     "rule_unobservable_modes",
+    "frozen_rule_hinf_norms",
 ]
 
 #: Default relative tolerance of :func:`verify_theorem1` (see the module docstring).
@@ -409,6 +410,44 @@ def rule_unobservable_modes(A_bar, C_bars, Q=None, *, rtol=1e-8):
             ))
     modes.sort(key=lambda m: (-m.modulus, -m.eigenvalue.imag))
     return tuple(modes)
+
+
+def frozen_rule_hinf_norms(A_bar, H_bar, C_bars, L, Q):
+    """Squared H-infinity norm of the error system (18) frozen at each distinct rule, by python-control.
+
+    For a common gain L the frozen system e(t+1) = (A_bar - L C_j) e + H_bar w with output
+    Q^(1/2) e is one member of the family that LMI (22) bounds, so its squared H-infinity norm
+    (an energy ratio, like rho of (23)) cannot exceed rho*; how close the largest one comes
+    shows how conservative the common Lyapunov matrix is. Computed with
+    ``control.norm(..., p="inf", method="scipy")``, independently of the LMI.
+
+    Parameters
+    ----------
+    A_bar, H_bar : array_like
+    C_bars : sequence of array_like
+    L : array_like
+        The (common) gain.
+    Q : array_like
+        Weight of (16).
+
+    Returns
+    -------
+    dict
+        ``{rule index: squared norm}`` for the first rule of each group of identical C_j.
+    """
+    import control
+
+    A, H, Cs, Qm = validate_system(A_bar, H_bar, C_bars, Q)
+    Lm = as_matrix(L, "L", shape=(A.shape[0], Cs[0].shape[0]))
+    w, V = np.linalg.eigh(Qm)
+    Qh = (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
+    p, m = Qh.shape[0], H.shape[1]
+    # python-control 0.10.2's discrete-time norm needs as many inputs as outputs: pad the
+    # inputs with zero columns (they do not change the norm)
+    Hp = np.hstack([H, np.zeros((H.shape[0], max(0, p - m)))])
+    reps, _ = group_identical(Cs)
+    return {j: float(control.norm(control.ss(A - Lm @ Cs[j], Hp, Qh, np.zeros((p, Hp.shape[1])), dt=True),
+                                  p="inf", method="scipy")) ** 2 for j in reps}
 
 
 # ----------------------------------------------------------------------------- private

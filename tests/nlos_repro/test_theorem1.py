@@ -408,3 +408,20 @@ def _brute_rho_scalar(a, h, cs, q):
     res = minimize_scalar(inner, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
                           method="bounded", options={"xatol": 1e-12})
     return min(res.fun, vals[k])
+
+
+def test_python_control_frozen_rule_norms_meet_rho_star_from_below():
+    from nlos_repro import fuzzy, localization
+    from nlos_repro.config import SectionV
+    from nlos_repro.lmi.verify import frozen_rule_hinf_norms
+
+    cfg = SectionV()
+    design = localization.design_filters(cfg, fuzzy.build_ts_model(cfg, n_grid=101), include_pose_only=False)["smoothing"]
+    sys_, res = design.system, design.result
+    norms = frozen_rule_hinf_norms(sys_.A_bar, sys_.H_bar, list(sys_.C_bar), res.L[0], design.Q)
+    assert len(norms) == 9  # distinct output matrices
+    worst = max(norms.values())
+    assert worst <= res.rho * (1 + 1e-6)  # the LMI bounds every frozen rule
+    assert worst >= 0.95 * res.rho  # and the common Lyapunov matrix costs less than 5 % here
+    # a gain that is not the designed one breaks the bound
+    assert max(frozen_rule_hinf_norms(sys_.A_bar, sys_.H_bar, list(sys_.C_bar), 1.3 * res.L[0], design.Q).values()) > res.rho
