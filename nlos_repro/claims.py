@@ -28,6 +28,8 @@ __all__ = [
     "claims_frame",
     "average_error_claims",
     "crossing_claim",
+    "smoothing_benefit_claim",
+    "bias_estimation_claim",
     "theorem1_claim",
     "theorem2_claim",
     "eq61_claim",
@@ -137,6 +139,46 @@ def crossing_claim(errors, states, *, page="02_localization_filter", cell_tag="q
             f"PF predicted {pooled['PF pose (predicted)']:.3f} m")
     return Claim(claim("quadrant_crossing"), judge_effect(claim("quadrant_crossing"), readings), tuple(readings),
                  ours, page, cell_tag)
+
+
+def smoothing_benefit_claim(per_run, *, alternatives=None, page="02_localization_filter", cell_tag="claims"):
+    """The smoothing model makes filter (15) NLOS-tolerant: (62) without minus with it, paired over runs.
+
+    ``per_run`` is ``{filter label: (R,) per-run (62)}`` with the two H-infinity filters;
+    ``alternatives`` is ``{reading label: {filter label: MeanInterval}}`` (other readings,
+    compared through their Monte Carlo means).
+    """
+    without = "H-inf no_smoothing (predicted)"
+    d = paired_difference(per_run[without], per_run[_PROPOSED])
+    readings = [Reading("main Monte Carlo, paired over runs", d.mean, d.ci, "positive: the smoothing model helps")]
+    for label, vals in (alternatives or {}).items():
+        if without in vals and _PROPOSED in vals:
+            readings.append(Reading(label, _value(vals[without]) - _value(vals[_PROPOSED]), None))
+    verdict = judge_effect(claim("smoothing_benefit"), readings)
+    return Claim(claim("smoothing_benefit"), verdict, tuple(readings),
+                 f"(62) without - with: {d.mean:.3g} m", page, cell_tag)
+
+
+def bias_estimation_claim(estimated, true, nlos_steps, *, page="02_localization_filter", cell_tag="claims"):
+    """Filter (15) estimates the NLOS biases s(t): RMS error of s_hat against the RMS of s on NLOS steps.
+
+    Parameters
+    ----------
+    estimated, true : array_like, shape (R, T+1, 3)
+        s_hat(t) of the filter and the scenario's s(t).
+    nlos_steps : array_like of bool, shape (T+1,)
+        Steps where some receiver is in NLOS.
+    """
+    threshold, words = CRITERIA["bias_estimation"]
+    e = np.asarray(estimated, dtype=float)[:, nlos_steps]
+    s = np.asarray(true, dtype=float)[:, nlos_steps]
+    per_channel = np.sqrt(np.mean((e - s) ** 2, axis=(0, 1))) / np.sqrt(np.mean(s**2, axis=(0, 1)))
+    overall = float(np.sqrt(np.mean((e - s) ** 2)) / np.sqrt(np.mean(s**2)))
+    readings = [Reading("all three TDOA biases", overall, None, words)]
+    readings += [Reading(f"s_{k + 1} alone", float(v)) for k, v in enumerate(per_channel)]
+    verdict = judge_threshold(claim("bias_estimation"), readings, threshold, criterion=words)
+    return Claim(claim("bias_estimation"), verdict, tuple(readings),
+                 f"RMS error / RMS bias on NLOS steps: {overall:.2f}", page, cell_tag)
 
 
 def theorem1_claim(as_stated, rho, *, blocking_mode="", variant_label="coefficients x 0.95, Q = diag(0.01 I, I)",

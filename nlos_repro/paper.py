@@ -23,6 +23,12 @@ _CLAIMS = (
     PaperClaim("quadrant_crossing", "hinf:fig9", "proposed filter better than the PF when crossing quadrants",
                "qualitative", None, "PF error minus proposed error within 10 s of an axis crossing, m",
                "Section V, discussion of Fig. 9"),
+    PaperClaim("smoothing_benefit", "hinf:avgerr", "the smoothing model of the NLOS biases makes filter (15) "
+               "NLOS-tolerant: better than the same filter without it", "qualitative (Abstract, Section V)", None,
+               "(62) without minus (62) with the smoothing model, m", "Abstract; Section V"),
+    PaperClaim("bias_estimation", "hinf:fig8", "filter (15) estimates the NLOS biases s(t) along with the position",
+               "qualitative (Section III)", None, "RMS error of s_hat / RMS of s over the NLOS steps",
+               "Section III, (11)-(15)"),
     PaperClaim("theorem1", "hinf:theorem1", "Theorem 1 yields an H-infinity filter (22)-(23) for the Section V example",
                "no number given", None, "feasibility of LMI (22) and rho* of (23)", "Theorem 1, Section V"),
     PaperClaim("theorem2_rho", "hinf:theorem2", "two-step design (49), (53)-(56) gives rho* = 0.8",
@@ -41,6 +47,8 @@ _CLAIMS = (
 CRITERIA = {
     "bias_transient": (0.5, "an estimate has converged if its RMS error after 50 s is below half the bias' own RMS "
                             "(estimating 0 gives 1)"),
+    "bias_estimation": (0.5, "the bias is estimated if the RMS error of s_hat over the NLOS steps is below half the "
+                             "RMS of s itself (estimating 0 gives 1)"),
     "bias_transient_start_s": (50.0, "the transient is over after 50 s (a seventh of the run)"),
     "avgerr_rel_tol": (0.1, "a value within 10 % of the printed one counts as reached"),
     "reduction_abs_tol": (0.1, "'about 90 %' counts as reached between 80 % and 100 %"),

@@ -309,12 +309,12 @@ def judge_effect(paper: PaperClaim, readings, *, direction=+1) -> Verdict:
     if found is not None:
         return found
     closest = max(readings, key=lambda r: -math.inf if r.value is None else direction * r.value)
-    upper = -lower(Reading(closest.label, None if closest.value is None else -closest.value,
-                           None if closest.ci is None else (-closest.ci[1], -closest.ci[0])))
-    kind = "contradicted (interval on the opposite side)" if closest.ci is not None and upper < 0 else \
-        "no difference resolved"
-    return Verdict("not reproduced", f"{kind} under all {len(readings)} readings tried; closest: {closest.label} "
-                   f"({_fmt(closest)})", closest)
+    head = readings[0]
+    against = head.ci is not None and max(direction * head.ci[0], direction * head.ci[1]) < 0
+    kind = "contradicted (its interval lies on the opposite side)" if against else "no difference resolved"
+    return Verdict("not reproduced", f"headline reading {kind}: {head.label} ({_fmt(head)}); none of the "
+                   f"{len(readings)} readings resolves the claimed effect; closest: {closest.label} ({_fmt(closest)})",
+                   closest)
 
 
 def judge_threshold(paper: PaperClaim, readings, threshold: float, *, below=True, criterion="") -> Verdict:
