@@ -24,11 +24,12 @@ import pandas as pd
 from .augmented import FilterSystem, filter_system, pose_only_system
 from .config import SectionV
 from .estimators.hinf_fuzzy import FilterRun, FuzzyHinfFilter
-from .estimators.kalman import ExtendedKalmanFilter, LocalizationModel, UnscentedKalmanFilter
+from .estimators.kalman import (ExtendedKalmanFilter, LocalizationModel, NLOSAwareExtendedKalmanFilter,
+                                UnscentedKalmanFilter)
 from .estimators.particle import HybridParticleFIRFilter, RegularizedParticleFilter
 from .fuzzy import TSModel
 from .lmi.theorem1 import Theorem1Result, design_theorem1
-from .scenario import Scenario
+from .scenario import Scenario, nlos_directions
 from .smoothing import extrapolation_error, lagged_stack
 
 __all__ = [
@@ -254,7 +255,10 @@ def run_baselines(cfg: SectionV, sc: Scenario, rng: np.random.Generator, *, filt
     sc : Scenario
     rng : numpy.random.Generator
         Drives the particle filters (one child generator per filter and model).
-    filters : sequence of {"EKF", "UKF", "PF", "PF/FIR"}
+    filters : sequence of {"EKF", "UKF", "PF", "PF/FIR", "NLOS-aware EKF"}
+        ``"NLOS-aware EKF"`` is the genie-aided reference told the scenario's NLOS set
+        (:class:`~nlos_repro.estimators.kalman.NLOSAwareExtendedKalmanFilter`); not a baseline
+        a localizer could run.
     kinds : sequence of {"pose", "augmented"}
     n_particles : int, optional
         Overrides ``cfg.pf_particles``.
@@ -276,6 +280,8 @@ def run_baselines(cfg: SectionV, sc: Scenario, rng: np.random.Generator, *, filt
             elif name == "PF":
                 est = RegularizedParticleFilter(model, n_particles, resample_threshold=cfg.pf_resample_threshold,
                                                 regularize=cfg.pf_regularize).run(sc.measurements, sc.inputs, rng)
+            elif name == "NLOS-aware EKF":
+                est = NLOSAwareExtendedKalmanFilter(model, nlos_directions(cfg, sc.timepts)).run(sc.measurements, sc.inputs)
             elif name == "PF/FIR":
                 est = HybridParticleFIRFilter(model, n_particles, resample_threshold=cfg.pf_resample_threshold,
                                               regularize=cfg.pf_regularize).run(sc.measurements, sc.inputs, rng)
@@ -300,3 +306,32 @@ def pose_errors(sc: Scenario, hinf_runs: dict, baselines: dict):
         out[f"{name} {kind} (filtered)"] = est.position_error(sc.states)
         out[f"{name} {kind} (predicted)"] = est.position_error(sc.states, predicted=True)
     return out
+
+
+def monte_carlo_table(errors, summaries, bounds, nlos_steps, *, run=0) -> pd.DataFrame:
+    """The Monte Carlo table of (62): per filter, run ``run``, the MC mean and interval, LOS/NLOS
+    split, RMSE and its ratio to the bias-free PCRLB and to the oracle PCRLB (same form).
+
+    Parameters
+    ----------
+    errors : dict
+        ``{label: (R, T+1) position errors}`` (:func:`pose_errors`).
+    summaries : dict
+        ``{label: MeanInterval}`` of the per-run (62).
+    bounds : dict
+        Time-averaged bounds with the keys ``"PCRLB pose model, filtered|predicted"`` and
+        ``"oracle PCRLB (NLOS set known), filtered|predicted"``.
+    nlos_steps : array_like of bool, shape (T,)
+        Steps t = 1..T with some receiver in NLOS.
+    """
+    rows = []
+    for k, s in summaries.items():
+        err = errors[k][:, 1:]
+        rmse = float(np.sqrt(np.mean(err**2)))
+        form = "predicted" if "predicted" in k else "filtered"
+        rows.append({"filter": k, "run 0": float(np.mean(err[run])), "MC mean": s.mean, "95% low": s.low,
+                     "95% high": s.high, "mean, LOS steps": float(err[:, ~nlos_steps].mean()),
+                     "mean, NLOS steps": float(err[:, nlos_steps].mean()), "RMSE": rmse,
+                     "RMSE / PCRLB (bias-free, same form)": rmse / bounds[f"PCRLB pose model, {form}"],
+                     "RMSE / oracle PCRLB (same form)": rmse / bounds[f"oracle PCRLB (NLOS set known), {form}"]})
+    return pd.DataFrame(rows)

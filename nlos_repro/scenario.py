@@ -38,6 +38,7 @@ __all__ = [
     "reference_trajectory",
     "episode_signal",
     "sensor_bias",
+    "nlos_directions",
     "actuator_bias",
     "tracking_law",
     "simulate_localization",
@@ -156,6 +157,27 @@ def sensor_bias(cfg: SectionV, timepts=None):
     timepts = _timepts(cfg) if timepts is None else np.asarray(timepts, dtype=float)
     excess = episode_signal(timepts, cfg.nlos_episodes, 4, cfg.nlos_ramp)  # metres, per receiver
     return (excess[:, :1] - excess[:, 1:]) / cfg.c
+
+
+def nlos_directions(cfg: SectionV, timepts=None):
+    """How the NLOS excess paths enter the measurement, per step: the nuisance directions of the oracle bound.
+
+    The excess path b_r of receiver r adds b_r / c to every TDOA z_k = (d_1 - d_{k+1}) / c when
+    r = 1 and -b_r / c to z_{r-1} otherwise; the heading z_4 is not affected. At each step the
+    columns are these directions for the receivers in NLOS (excess > 0), zero columns for the
+    others.
+
+    Returns
+    -------
+    numpy.ndarray, shape (T+1, 4, 4)
+        ``D[t]`` maps the 4 receivers' excess paths (m) to the 4 measurements (ns, rad).
+    """
+    timepts = _timepts(cfg) if timepts is None else np.asarray(timepts, dtype=float)
+    excess = episode_signal(timepts, cfg.nlos_episodes, 4, cfg.nlos_ramp)
+    gain = np.zeros((4, 4))
+    gain[:3, 0] = 1.0 / cfg.c
+    gain[[0, 1, 2], [1, 2, 3]] = -1.0 / cfg.c
+    return (excess > 0)[:, None, :] * gain[None]
 
 
 def actuator_bias(cfg: SectionV, timepts=None):

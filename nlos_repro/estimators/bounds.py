@@ -124,7 +124,7 @@ class PosteriorCRLB:
         return float(rmse[int(start):].mean())
 
 
-def posterior_crlb(model, true_states, inputs, *, form="information", range_tol=1e-9):
+def posterior_crlb(model, true_states, inputs, *, form="information", range_tol=1e-9, nuisance=None):
     """PCRLB recursion of Tichavsky et al. (1998), expectations by Monte Carlo averages.
 
     Parameters
@@ -141,6 +141,12 @@ def posterior_crlb(model, true_states, inputs, *, form="information", range_tol=
         Form of the recursion (see the module docstring).
     range_tol : float, optional
         Relative tolerance of the check that the variation of F lies in the range of Q.
+    nuisance : array_like, shape (T+1, m, q), optional
+        Per step, directions D(t) along which the measurement carries a free unknown offset
+        (the NLOS excess paths of the receivers known to be in NLOS, columns of zeros
+        otherwise). The measurement information is then taken on the complement of D in the
+        R^-1 metric, H^T (R^-1 - R^-1 D (D^T R^-1 D)^+ D^T R^-1) H: the bound of a localizer
+        that knows the NLOS set and treats those biases as unknown (the *oracle* bound).
 
     Returns
     -------
@@ -165,7 +171,14 @@ def posterior_crlb(model, true_states, inputs, *, form="information", range_tol=
     info = np.empty((T1, n, n))
     pred = np.empty((T1, n, n))
     pred[0] = J0
-    info[0] = J0 + _measurement_information(model, X[:, 0], Rinv)
+    if nuisance is not None:
+        D = np.asarray(nuisance, dtype=float)
+        if D.ndim != 3 or D.shape[:2] != (X.shape[1], Rinv.shape[0]):
+            raise ValueError(f"nuisance: expected shape ({X.shape[1]}, {Rinv.shape[0]}, q), got {D.shape}")
+        Rinvs = np.stack([Rinv - Rinv @ d @ np.linalg.pinv(d.T @ Rinv @ d, hermitian=True) @ d.T @ Rinv for d in D])
+    else:
+        Rinvs = np.broadcast_to(Rinv, (X.shape[1],) + Rinv.shape)
+    info[0] = J0 + _measurement_information(model, X[:, 0], Rinvs[0])
     if form == "tichavsky":
         w = np.linalg.eigvalsh(Q)
         if w.min() <= 1e-12 * max(1.0, w.max()):
@@ -193,7 +206,7 @@ def posterior_crlb(model, true_states, inputs, *, form="information", range_tol=
             P_pred = Q + F_mean @ np.linalg.solve(J + Lam, F_mean.T)
             J_pred = np.linalg.inv(_sym(P_pred))
         pred[t + 1] = _sym(J_pred)
-        info[t + 1] = pred[t + 1] + _measurement_information(model, X[:, t + 1], Rinv)
+        info[t + 1] = pred[t + 1] + _measurement_information(model, X[:, t + 1], Rinvs[t + 1])
     return PosteriorCRLB(information=info, predicted_information=pred,
                          position_index=tuple(model.position_index))
 

@@ -72,6 +72,7 @@ __all__ = [
     "LinearGaussianModel",
     "FilterEstimates",
     "ExtendedKalmanFilter",
+    "NLOSAwareExtendedKalmanFilter",
     "UnscentedKalmanFilter",
     "wrap_angle",
     "check_data",
@@ -532,18 +533,62 @@ class ExtendedKalmanFilter:
         P = F @ P @ _t(F) + model.process_cov
         return x, _sym(P)
 
-    def _update(self, x, P, z):
+    def _noise_cov(self, t):
+        return self.model.noise_cov
+
+    def _update(self, x, P, z, t):
         model = self.model
         H = model.output_jacobian(x)
         e = model.innovation(z, model.output(x))
         PHt = P @ _t(H)
-        S = H @ PHt + model.noise_cov
+        Rt = self._noise_cov(t)
+        S = H @ PHt + Rt
         K = _t(np.linalg.solve(S, _t(PHt)))
         x = x + (K @ e[..., None])[..., 0]
         IKH = np.eye(model.n_states) - K @ H
-        P = IKH @ P @ _t(IKH) + K @ model.noise_cov @ _t(K)
+        P = IKH @ P @ _t(IKH) + K @ Rt @ _t(K)
         nis = np.einsum("ri,ri->r", e, np.linalg.solve(S, e[..., None])[..., 0])
         return x, _sym(P), nis
+
+
+class NLOSAwareExtendedKalmanFilter(ExtendedKalmanFilter):
+    """EKF told which receivers are in NLOS at each step: the genie-aided reference localizer.
+
+    The excess paths of the receivers in NLOS are treated as unknown offsets with a large
+    variance ``nlos_variance`` along their measurement directions D(t)
+    (:func:`nlos_repro.scenario.nlos_directions`): R(t) = R + nlos_variance D(t) D(t)^T. It
+    is what a perfect NLOS identifier would allow, the filter whose error the oracle bound
+    (:func:`~nlos_repro.estimators.bounds.posterior_crlb` with ``nuisance``) bounds; the gap
+    between it and the filters that must detect NLOS themselves is the price of identification.
+
+    Parameters
+    ----------
+    model : AdditiveGaussianModel
+    directions : array_like, shape (T+1, m, q)
+        D(t) per step (zero columns for receivers in LOS).
+    nlos_variance : float
+        Variance of the unknown excess path (m^2): large against the noise, finite for numerics.
+    store_covariances : bool, optional
+    """
+
+    def __init__(self, model, directions, *, nlos_variance=1e4, store_covariances=False):
+        super().__init__(model, store_covariances=store_covariances)
+        D = np.asarray(directions, dtype=float)
+        m = self.model.noise_cov.shape[0]
+        if D.ndim != 3 or D.shape[1] != m:
+            raise ValueError(f"directions: expected shape (T+1, {m}, q), got {D.shape}")
+        if not (np.isfinite(nlos_variance) and nlos_variance > 0):
+            raise ValueError(f"nlos_variance: must be positive and finite, got {nlos_variance!r}")
+        self._noise_covs = self.model.noise_cov + nlos_variance * D @ np.swapaxes(D, 1, 2)
+
+    def run(self, measurements, inputs, rng=None):
+        if np.shape(measurements)[1] != self._noise_covs.shape[0]:
+            raise ValueError(f"measurements: {np.shape(measurements)[1]} steps, but directions cover "
+                             f"{self._noise_covs.shape[0]}")
+        return super().run(measurements, inputs, rng)
+
+    def _noise_cov(self, t):
+        return self._noise_covs[t]
 
 
 class UnscentedKalmanFilter:
@@ -604,7 +649,7 @@ class UnscentedKalmanFilter:
         P = np.einsum("k,rki,rkj->rij", self.weights_cov, d, d) + self.model.process_cov
         return x, _sym(P)
 
-    def _update(self, x, P, z):
+    def _update(self, x, P, z, t):
         model = self.model
         sig = self.sigma_points(x, P)
         zs = model.output(sig)
@@ -672,7 +717,7 @@ def _run_gaussian_filter(model, Z, U, predict, update, store_covariances):
         predicted[:, t] = x
         if store_covariances:
             pcovs[:, t] = P
-        x, P, nis[:, t] = update(x, P, Z[:, t])
+        x, P, nis[:, t] = update(x, P, Z[:, t], t)
         states[:, t] = x
         if store_covariances:
             covs[:, t] = P

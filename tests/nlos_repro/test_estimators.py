@@ -374,3 +374,47 @@ def test_mean_error_form_of_the_bound_matches_the_mean_norm_of_gaussian_samples(
     assert got[0] == pytest.approx(mean_norm, rel=5e-3)
     assert got[1] == pytest.approx(np.sqrt(np.pi / 2), rel=1e-12)  # Rayleigh mean for unit variances
     assert bound.average_gaussian_mean_error(start=0) == pytest.approx(got.mean())
+
+
+def test_oracle_bound_loses_information_only_where_receivers_are_in_nlos(short_scenario):
+    from nlos_repro.scenario import nlos_directions
+
+    lm = LocalizationModel.from_config(SHORT, "pose")
+    sc = short_scenario
+    D = nlos_directions(SHORT, sc.timepts)
+    plain = posterior_crlb(lm, sc.states, sc.inputs)
+    none = posterior_crlb(lm, sc.states, sc.inputs, nuisance=np.zeros_like(D))
+    oracle = posterior_crlb(lm, sc.states, sc.inputs, nuisance=D)
+    np.testing.assert_allclose(none.information, plain.information, rtol=1e-12)
+    assert np.all(oracle.position_rmse >= plain.position_rmse - 1e-12)
+    nlos = np.abs(D).sum(axis=(1, 2)) > 0
+    assert nlos.any() and np.all(oracle.position_rmse[nlos] > plain.position_rmse[nlos])
+    with pytest.raises(ValueError, match="nuisance"):
+        posterior_crlb(lm, sc.states, sc.inputs, nuisance=D[:, :3])
+
+
+def test_nlos_directions_follow_the_tdoa_definition():
+    from nlos_repro.scenario import nlos_directions
+
+    cfg = dataclasses.replace(SHORT, nlos_episodes=((1, 5.0, 15.0, 2.0), (3, 5.0, 15.0, 2.0)))
+    D = nlos_directions(cfg)[10]
+    np.testing.assert_allclose(D[:3, 0], 1.0 / cfg.c)  # receiver 1 is in every TDOA, with sign +
+    np.testing.assert_allclose(D[:, 2], [0.0, -1.0 / cfg.c, 0.0, 0.0])  # receiver 3 only in z_2
+    assert not D[:, [1, 3]].any() and not D[3].any()  # LOS receivers and the heading: nothing
+    assert not nlos_directions(cfg)[0].any()
+
+
+def test_nlos_aware_ekf_is_the_ekf_without_nlos_and_beats_it_with(short_scenario):
+    from nlos_repro.estimators.kalman import NLOSAwareExtendedKalmanFilter
+    from nlos_repro.scenario import nlos_directions
+
+    lm = LocalizationModel.from_config(SHORT, "pose")
+    sc = short_scenario
+    D = nlos_directions(SHORT, sc.timepts)
+    plain = ExtendedKalmanFilter(lm).run(sc.measurements, sc.inputs)
+    blind = NLOSAwareExtendedKalmanFilter(lm, np.zeros_like(D)).run(sc.measurements, sc.inputs)
+    np.testing.assert_allclose(blind.states, plain.states, rtol=1e-12, atol=1e-12)
+    aware = NLOSAwareExtendedKalmanFilter(lm, D).run(sc.measurements, sc.inputs)
+    assert aware.position_error(sc.states).mean() < plain.position_error(sc.states).mean()
+    with pytest.raises(ValueError, match="directions"):
+        NLOSAwareExtendedKalmanFilter(lm, D[:, :3])
