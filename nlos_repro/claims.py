@@ -36,6 +36,7 @@ __all__ = [
     "bias_transient_claim",
     "fig7_claim",
     "remark1_claim",
+    "best_shot_claim",
 ]
 
 _PROPOSED = "H-inf smoothing (predicted)"
@@ -239,6 +240,22 @@ def fig7_claim(difference, clean_difference, *, page="03_tracking_control", cell
     verdict = judge_effect(claim("fig7_smoothing"), readings)
     return Claim(claim("fig7_smoothing"), verdict, tuple(readings),
                  f"RMSE difference (without - with) {difference.mean:.3g} m", page, cell_tag)
+
+
+def best_shot_claim(rows, *, page="06_sensitivity", cell_tag="claims"):
+    """0.2874 for filter (15) under every alternative of the open choices (its best shot).
+
+    ``rows`` are the results of :func:`nlos_repro.sweeps.sensitivity_task`, the configuration
+    as used first. Each alternative is a reading of the proposed filter's (62); the reason
+    names the best one and its ratio to the predicted PCRLB in mean-error form.
+    """
+    readings = [Reading(f"{r['choice']}: {r['label']}", r["proposed"]["mean"], tuple(r["proposed"]["ci95"]),
+                        f"predicted PCRLB, mean-error form {r['pcrlb_predicted_mean_error']:.3f} m") for r in rows]
+    best = min(rows, key=lambda r: r["proposed"]["mean"])
+    verdict = judge_value(claim("avgerr_proposed"), readings, rel_tol=CRITERIA["avgerr_rel_tol"][0]).with_note(
+        f"best filter (15) found: {best['proposed']['mean']:.3f} m ({best['choice']}: {best['label']}), "
+        f"{best['proposed']['mean'] / best['pcrlb_predicted_mean_error']:.2f} x its predicted bound in mean-error form")
+    return Claim(claim("avgerr_proposed"), verdict, tuple(readings), f"{readings[0].value:.3f}", page, cell_tag)
 
 
 def remark1_claim(fits, *, page="06_sensitivity", cell_tag="remark1"):

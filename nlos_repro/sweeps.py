@@ -91,6 +91,10 @@ def sensitivity_tasks(cfg: SectionV | None = None):
     add("particle count", "100", pf_particles=100)
     add("heading unit", "sigma = 1 rad", sigma_v=(1.0, 1.0, 1.0), sigma_n=(1.0, 1.0, 1.0, 1.0))
     add("heading operating points", "paper (275, 375, 450) deg", theta_points_deg=(275.0, 375.0, 450.0))
+    grid = (-50.0, -25.0, 0.0, 25.0, 50.0)
+    add("T-S partition (x, y operating points)", "5 x 5 (75 rules)", x_points=grid, y_points=grid)
+    add("Q of Theorem 1 (weight on X)", "0.1", filter_q_pose=0.1)
+    add("process noise reading", "sigma_v = 0.1 m/step", sigma_v=(0.1, 0.1, cfg.sigma_v[2]))
     return out
 
 
@@ -108,7 +112,8 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
     from repro_core.stats import t_interval
 
     from .fuzzy import build_ts_model
-    from .localization import design_filters, run_baselines, run_hinf
+    from .estimators.bounds import posterior_crlb
+    from .localization import baseline_model, design_filters, run_baselines, run_hinf
     from .metrics import average_localization_error
     from .paper import CLAIMS
     from .scenario import simulate_localization
@@ -123,11 +128,13 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
     particles = n_particles if "pf_particles" not in changes else cfg.pf_particles
     base = run_baselines(cfg, sc, np.random.default_rng(seed + 1), filters=("EKF", "PF"), kinds=("pose",),
                          n_particles=particles)
+    bound = posterior_crlb(baseline_model(cfg, "pose"), sc.states, sc.inputs)
     prop = t_interval(average_localization_error(sc.states, hinf))
     ekf = t_interval(average_localization_error(sc.states, base[("EKF", "pose")].states))
     pf = t_interval(average_localization_error(sc.states, base[("PF", "pose")].states))
     return {"choice": choice, "label": label, "rho": design.result.rho, "verified": design.result.verification.passed,
             "proposed": prop.as_dict(), "ekf": ekf.as_dict(), "pf": pf.as_dict(), "pf_particles": particles,
+            "pcrlb_predicted_mean_error": bound.average_gaussian_mean_error(predicted=True),
             "verdict_0.2874": "reproduced" if prop.low <= paper_value <= prop.high else "not reproduced",
             "verdict_90pct": "reproduced" if prop.mean <= 0.2 * pf.mean else "not reproduced"}
 
