@@ -26,6 +26,7 @@ __all__ = [
     "group_identical",
     "numerical_rank",
     "distinct_eigenvalues",
+    "hinf_norm_squared",
     "VerificationReport",
     "block_report",
 ]
@@ -210,6 +211,27 @@ def group_identical(matrices: Sequence[np.ndarray]) -> tuple[list[int], np.ndarr
             group[k] = len(reps)
             reps.append(k)
     return reps, group
+
+
+def hinf_norm_squared(A, B, C, D=None) -> float:
+    """Squared H-infinity norm of the discrete-time system (A, B, C, D), by python-control.
+
+    ``control.norm(sys, p="inf", method="scipy")``: an energy gain, the quantity an H-infinity
+    LMI bounds by its attenuation level. python-control 0.10.2's discrete-time norm needs as
+    many inputs as outputs; the smaller side is padded with zero columns or rows, which do not
+    change the norm.
+    """
+    import control
+
+    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
+    D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.asarray(D, dtype=float)
+    p, m = C.shape[0], B.shape[1]
+    k = max(p, m)
+    Bp = np.hstack([B, np.zeros((B.shape[0], k - m))])
+    Cp = np.vstack([C, np.zeros((k - p, C.shape[1]))])
+    Dp = np.zeros((k, k))
+    Dp[:p, :m] = D
+    return float(control.norm(control.ss(A, Bp, Cp, Dp, dt=True), p="inf", method="scipy")) ** 2
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ from typing import Sequence
 
 import numpy as np
 
-from repro_core.linsys import as_matrix, as_square, block_report, group_identical
+from repro_core.linsys import as_matrix, as_square, block_report, group_identical, hinf_norm_squared
 
 from .checks import as_matrix_list, check_pairs, check_rho, check_tol, check_weight, validate_system
 
@@ -435,19 +435,12 @@ def frozen_rule_hinf_norms(A_bar, H_bar, C_bars, L, Q):
     dict
         ``{rule index: squared norm}`` for the first rule of each group of identical C_j.
     """
-    import control
-
     A, H, Cs, Qm = validate_system(A_bar, H_bar, C_bars, Q)
     Lm = as_matrix(L, "L", shape=(A.shape[0], Cs[0].shape[0]))
     w, V = np.linalg.eigh(Qm)
     Qh = (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
-    p, m = Qh.shape[0], H.shape[1]
-    # python-control 0.10.2's discrete-time norm needs as many inputs as outputs: pad the
-    # inputs with zero columns (they do not change the norm)
-    Hp = np.hstack([H, np.zeros((H.shape[0], max(0, p - m)))])
     reps, _ = group_identical(Cs)
-    return {j: float(control.norm(control.ss(A - Lm @ Cs[j], Hp, Qh, np.zeros((p, Hp.shape[1])), dt=True),
-                                  p="inf", method="scipy")) ** 2 for j in reps}
+    return {j: hinf_norm_squared(A - Lm @ Cs[j], H, Qh) for j in reps}
 
 
 # ----------------------------------------------------------------------------- private

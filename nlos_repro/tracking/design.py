@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from repro_core.linsys import VerificationReport
+from repro_core.linsys import VerificationReport, hinf_norm_squared
 
 from ..config import SectionV
 from ..fuzzy import TSModel, build_ts_model
@@ -30,6 +30,7 @@ __all__ = [
     "closed_loop_combinations",
     "design_tracking",
     "verify_design",
+    "frozen_loop_hinf_norms",
 ]
 
 
@@ -261,6 +262,26 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
             raise LMIVerificationError(f"Theorem 2 check (43) failed for the designed gains: {rep.message}",
                                        report=rep)
     return ctrl
+
+
+def frozen_loop_hinf_norms(ctrl: TrackingController, loops=None) -> dict:
+    """Squared H-infinity norm of every distinct frozen rule combination of (41), by python-control.
+
+    The performance output is ``[Q_bar^(1/2) xi; R^(1/2) u]`` with ``u = F xi``, so each norm is
+    the energy gain that (43) bounds by rho; an independent check of the certificate at its
+    vertices (not between them).
+
+    Returns
+    -------
+    dict
+        ``{label (k, l, i, j): squared norm}``.
+    """
+    loops = closed_loop_combinations(ctrl, all_pairs=False) if loops is None else loops
+    w, V = np.linalg.eigh(ctrl.Q_bar)
+    Qh = (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
+    r, U = np.linalg.eigh(ctrl.R)
+    Rh = (U * np.sqrt(r)) @ U.T
+    return {lp.label: hinf_norm_squared(lp.A, lp.H, np.vstack([Qh, Rh @ lp.F])) for lp in loops}
 
 
 def verify_design(ctrl: TrackingController, *, K=None, L=None, rho=None, P=None,

@@ -120,3 +120,13 @@ def test_performance_ratio_forms(small_design):
     np.testing.assert_allclose(pr["printed"], pr["corrected"] - pr["V0"] / pr["D"])
     np.testing.assert_allclose(pr["no_initial"], pr["N"] / pr["D"])
     assert np.all(pr["D"] > pr["D_v"])
+
+
+def test_python_control_norms_of_the_frozen_loops_stay_below_rho_star(small_design):
+    norms = tr.frozen_loop_hinf_norms(small_design)
+    assert norms and max(norms.values()) <= small_design.rho * (1 + 1e-6)
+    # a controller gain scaled away from the design breaks the bound on some loop
+    from dataclasses import replace
+
+    worse = replace(small_design, K=3.0 * small_design.K)
+    assert max(tr.frozen_loop_hinf_norms(worse).values()) > max(norms.values())
