@@ -37,9 +37,9 @@ def measure_throughput(epochs, repeats, with_validation):
     validation = (X_check, y_check) if with_validation else None
     best = np.inf
     for _ in range(repeats):
-        model = ANFIS(n_inputs=4, n_mfs=2)
+        model = ANFIS(n_inputs=4, n_mfs=2, epochs=epochs)
         start = time.perf_counter()
-        model.fit(X_train, y_train, epochs=epochs, validation=validation)
+        model.fit(X_train, y_train, validation=validation)
         best = min(best, time.perf_counter() - start)
     return epochs / best, model
 

@@ -71,9 +71,8 @@ def main():
     for n_mfs in (2, 3):
         for rule, label in ((None, "ANFIS, uniform weights"), ("simpson13", "SANFIS, Simpson 1/3")):
             def fit():
-                model = ANFIS(3, n_mfs, ridge=cfg.ridge, error_rule=rule)
-                model.fit(X, y, epochs=args.epochs)
-                return model
+                return ANFIS(3, n_mfs, epochs=args.epochs, ridge=cfg.ridge, error_rule=rule).fit(
+                    X, y, series=training.training_series(X.shape[0]))
             seconds, model = best_of(args.repeats, fit)
             if n_mfs == cfg.n_mfs and rule is None:
                 trained = model

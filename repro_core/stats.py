@@ -11,9 +11,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import optimize as _optimize
 from scipy import stats as _stats
 
-__all__ = ["MeanInterval", "t_interval", "paired_difference", "bootstrap_interval"]
+__all__ = ["MeanInterval", "t_interval", "paired_difference", "bootstrap_interval", "minimal_detectable_difference"]
 
 
 @dataclass(frozen=True)
@@ -153,3 +154,51 @@ def bootstrap_interval(samples, rng: np.random.Generator, *, statistic=np.mean, 
     low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
     value = float(statistic(*data)) if len(data) > 1 else float(statistic(data[0]))
     return MeanInterval(value, low, high, None, int(data[0].size), 0, confidence)
+
+
+def minimal_detectable_difference(std, n, *, alpha=0.05, power=0.8):
+    """Smallest true mean difference a paired two-sided t-test on ``n`` runs detects with ``power``.
+
+    Exact for the paired t-test: solves ``P(|T| > t_{1-alpha/2, n-1}) = power`` for the
+    noncentral t distribution ``T ~ t(n - 1, delta sqrt(n) / std)``.
+
+    Parameters
+    ----------
+    std : float
+        Standard deviation of the paired differences (ddof = 1), > 0.
+    n : int
+        Number of pairs (>= 2).
+    alpha, power : float, optional
+        Two-sided level and power, in (0, 1).
+
+    Returns
+    -------
+    float
+        The difference ``delta`` (same unit as ``std``); 0 if ``std == 0``.
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
+        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    if not (isinstance(std, int | float | np.floating) and math.isfinite(std) and std >= 0.0):
+        raise ValueError(f"std must be a finite number >= 0, got {std!r}")
+    for name, value in (("alpha", alpha), ("power", power)):
+        if not 0.0 < value < 1.0:
+            raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
+    if std == 0.0:
+        return 0.0
+    df = int(n) - 1
+    critical = _stats.t.ppf(1.0 - alpha / 2.0, df)
+
+    def shortfall(effect):          # effect = delta sqrt(n) / std (noncentrality)
+        upper_tail = float(_stats.nct.sf(critical, df, effect))
+        lower_tail = float(_stats.nct.cdf(-critical, df, effect))   # tiny for effect > 0
+        if not math.isfinite(lower_tail):
+            lower_tail = 0.0
+        if not math.isfinite(upper_tail):
+            upper_tail = 1.0 - float(_stats.nct.cdf(critical, df, effect))
+        return upper_tail + lower_tail - power
+
+    upper = 1.0
+    while shortfall(upper) < 0.0:
+        upper *= 2.0
+    effect = _optimize.brentq(shortfall, 0.0, upper, xtol=1e-10)
+    return float(effect * std / math.sqrt(n))

@@ -13,8 +13,8 @@ Rules
   of ANFIS differ by less than ``CRITERIA["response_rel"]``), it cannot show a difference between
   two compensators: ``untestable as printed``. Otherwise the printed factor is compared with our
   ratios RMS(ANFIS) / RMS(reading) (:func:`repro_core.claims.judge_value`, within
-  ``CRITERIA["ratio_rel_tol"]``), over the SANFIS readings run (Simpson 1/3 headline; trapezoid,
-  Simpson 3/8 where run) and the ratio of |signed means|.
+  ``CRITERIA["ratio_rel_tol"]``), over the SANFIS readings run (Simpson 1/3 along time per series
+  headline; Layer 1 as printed, trapezoid, Simpson 3/8 where run) and the ratio of |signed means|.
 * Table 1 ranges: the mean convergence time against the printed range (its centre, with half
   its width as tolerance). The ordering (SANFIS faster): the paired difference of convergence
   times (:func:`repro_core.claims.judge_effect`).
@@ -28,6 +28,8 @@ import math
 
 from repro_core.claims import Claim, Reading, judge_effect, judge_threshold, judge_value, untestable
 
+from repro_core.stats import minimal_detectable_difference
+
 from .metrics import confidence_interval
 from .montecarlo import MonteCarloResult
 from .paper import CRITERIA, PAPER_TABLES, claim
@@ -35,8 +37,14 @@ from .tables import error_tables, table1
 
 __all__ = ["verdicts", "claims"]
 
-_SANFIS_READINGS = (("SANFIS", "Simpson 1/3 (the paper's SANFIS)"), ("trapezoid", "trapezoid rule"),
-                    ("simpson38", "Simpson 3/8 rule"))
+#: The SANFIS readings (method of :data:`teleop_sanfis.controller.METHODS`, words), headline first;
+#: why this one is the headline: :func:`teleop_sanfis.config.deviations`, entry "SANFIS".
+_SANFIS_READINGS = (
+    ("SANFIS", "Simpson 1/3 along time, weights restarted on each wheel's series (the headline SANFIS)"),
+    ("layer1_printed", "Layer 1 as printed: h/3 [e_R^2 + 3 e_L^2], a weighting of the two wheels' squared errors"),
+    ("trapezoid", "trapezoid rule along time, per series"),
+    ("simpson38", "Simpson 3/8 rule along time, per series"),
+)
 
 
 def verdicts(mc: MonteCarloResult, t1=None, tables=None):
@@ -151,12 +159,31 @@ def _error_claim(table, key, entry, page, cell_tag):
                 f"{entry['symbol']} barely responds to compensation: RMS without compensation {base:.4g}, with ANFIS "
                 f"{anfis:.4g} ({100 * response:.2g} %, below {100 * limit:g} %: {words}); it cannot show a "
                 f"factor {paper.value:.3g} between two compensators", readings)
-            return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)
+            return Claim(paper, verdict.with_note(_power_note(diff, anfis, paper.value)), tuple(readings), ours,
+                         page, cell_tag)
     verdict = judge_value(paper, readings, rel_tol=CRITERIA["ratio_rel_tol"][0])
     if diff.get("low") is not None:
         verdict = verdict.with_note(f"paired RMS(SANFIS) - RMS(ANFIS): {diff['mean']:.3g} "
                                     f"[{diff['low']:.3g}, {diff['high']:.3g}]")
+    verdict = verdict.with_note(_power_note(diff, anfis, paper.value))
     return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)
+
+
+def _power_note(diff, anfis_rms, paper_factor):
+    """What the Monte Carlo can resolve: the paired interval's half-width and the smallest
+    RMS(SANFIS) - RMS(ANFIS) a paired t-test detects at 80 % power (two-sided 5 %), also as a
+    fraction of RMS(ANFIS), against the difference the paper's factor implies."""
+    if diff.get("low") is None or diff.get("std") is None or not anfis_rms:
+        return "power: fewer than 2 paired seeds, no resolvable difference can be stated"
+    half = (diff["high"] - diff["low"]) / 2.0
+    mdd = minimal_detectable_difference(diff["std"], diff["n"])
+    implied = anfis_rms * (1.0 / paper_factor - 1.0) if paper_factor else None
+    text = (f"power ({diff['n']} paired seeds): the 95 % interval's half-width is {half:.3g}; the smallest "
+            f"|RMS(SANFIS) - RMS(ANFIS)| detectable at 80 % power (two-sided 5 %) is {mdd:.3g} "
+            f"= {100 * mdd / anfis_rms:.3g} % of RMS(ANFIS)")
+    if implied is not None:
+        text += f"; the printed factor implies a difference of {implied:.3g}"
+    return text
 
 
 def _interval(ci):
@@ -175,6 +202,8 @@ def _table1_claims(payload, page, cell_tag):
         reading = Reading("simulated time until the error stays in the band (seeds that converged)", ci["mean"],
                           _interval(ci), f"{ci['n_missing']} seeds did not converge")
         verdict = judge_value(paper, [reading], abs_tol=(hi - lo) / 2)
+        if name == "SANFIS":
+            verdict = verdict.with_note(_TABLE1_INCONSISTENCY)
         out.append(Claim(paper, verdict, (reading,), _fmt(ci), page, cell_tag))
     order = payload["verdicts"].get("table1:order")
     if order is not None:
@@ -188,9 +217,13 @@ def _table1_claims(payload, page, cell_tag):
         reading = Reading("SANFIS convergence time (every seed must converge)", None if ci["mean"] is None else value,
                           None if ci["n_missing"] else _interval(ci), f"{ci['n_missing']} seeds did not converge")
         verdict = judge_threshold(claim("conv15"), [reading], claim("conv15").value,
-                                  criterion="the whole interval below 15 s")
+                                  criterion="the whole interval below 15 s").with_note(_TABLE1_INCONSISTENCY)
         out.append(Claim(claim("conv15"), verdict, (reading,), _fmt(ci), page, cell_tag))
     return out
+
+
+_TABLE1_INCONSISTENCY = ("the paper contradicts itself here: Table 1 gives SANFIS 15-20 s, Sec. 6 'almost within "
+                         "15 seconds'; its training wall time (machine dependent) is in timings/teleop_training.json")
 
 
 def _fmt(ci):

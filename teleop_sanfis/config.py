@@ -432,12 +432,22 @@ def deviations(cfg: TeleopConfig | None = None) -> list[Deviation]:
         Deviation(
             "SANFIS", "Sec. 4.4 Layer 1",
             "h/3 [(...)^2 + 3((...)^2 + ...)] 'followed Simpson 1/3 rule'",
-            "SANFIS = the same network with (a) the training error measure weighted by composite "
-            "Simpson 1/3 weights along the time-ordered data and (b) the accumulated error e_s of "
-            "(9) formed by the running Simpson 1/3 rule; ANFIS = uniform weights and the "
-            "rectangle (running-sum) rule; trapezoid and Simpson 3/8 as the named comparisons",
-            "The paper's recipe is a weighted sum of squared errors with prefactor h/3, i.e. a "
-            "quadrature of an error energy; the only integrals in the loop are (9)'s.",
+            "headline SANFIS = the same network with (a) the training error measure weighted by "
+            "composite Simpson 1/3 weights along time, restarted on each wheel's series (no panel "
+            "spans the join of the right- and left-wheel series), and (b) the accumulated error e_s "
+            "of (9) formed by the running Simpson 1/3 rule; ANFIS = uniform weights and the "
+            "rectangle (running-sum) rule. Further readings through the same experiment: "
+            "'layer1_printed' (Layer 1 as printed, h/3 [e_R^2 + 3 e_L^2]: the right-wheel series "
+            "weighs 1/3, the left-wheel series 1, e_s by Simpson 1/3), trapezoid and Simpson 3/8 "
+            "(the comparisons the paper names), each per series",
+            "Headline: the paper names the method a 'Simpson 1/3 rule', whose h/3 prefactor belongs "
+            "to a quadrature along one variable; the printed weights (1, 3, 3, ...) fall on the "
+            "squared errors of different signals, are neither Simpson 1/3 (1, 4, 2, ..., 4, 1) nor "
+            "3/8 (1, 3, 3, 2, ...) and integrate nothing, so they are run as a reading, not the "
+            "headline. The only integrals in the loop are (9)'s. Restarting the weights per series: "
+            "the two wheels' samples are two time series; one composite rule across their join "
+            "would weigh the join samples as if the left wheel's first sample followed the right "
+            "wheel's last.",
         ),
         Deviation(
             "theta", "Sec. 2.2, Remark 1, Table 2",
@@ -466,6 +476,18 @@ def deviations(cfg: TeleopConfig | None = None) -> list[Deviation]:
             f"{100 * (1 - cfg.training_convergence_tol):g}% of the training-RMSE improvement is made",
             "Seconds of trajectory convergence can only be simulated time; training time is "
             "wall-clock. The band is not given: the band dependence is shown.",
+        ),
+        Deviation(
+            "Table 1 wall time", "Table 1, Sec. 6",
+            "Table 1: pre-training time 15-20 s for SANFIS; Sec. 6: SANFIS 'requires by far the "
+            "shortest pre-training time almost within 15 seconds' -- the paper's two statements "
+            "disagree (15-20 s vs within 15 s); no machine, no software, no data size given",
+            "the training wall time (whole fit and to 90 % of the improvement) is measured and written "
+            "to timings/teleop_training.json with the machine (platform, processor, CPU count, "
+            "Python, numpy), never to teleop.json; the claims compare simulated convergence times",
+            "Wall-clock seconds depend on the machine, the data size and the implementation, which "
+            "the paper does not state, so they cannot reproduce or refute the printed seconds; "
+            "keeping them out of teleop.json keeps that file deterministic.",
         ),
     ]
 

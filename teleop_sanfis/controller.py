@@ -9,10 +9,12 @@ Controller (one control period, zero-order hold)
     ``Gamma_m = 0``). The fuzzy term ``dhat`` of (17) is a trained ANFIS
     (:class:`FuzzyCompensator`) or absent (the uncompensated passivity controller).
 Compared methods (:data:`METHODS`)
-    The paper's ANFIS and SANFIS (Simpson 1/3 rule, Section 4.4), the trapezoid and Simpson 3/8
-    rules it names as alternatives, and the uncompensated controller as the reference. A
-    method fixes the error weighting of the compensator training and the quadrature rule of
-    ``e_s`` (9).
+    The paper's ANFIS and SANFIS (Simpson 1/3 rule along time, Section 4.4), the trapezoid and
+    Simpson 3/8 rules it names as alternatives, SANFIS with Layer 1 read as printed
+    (``"layer1_printed"``: ``h/3 [e_R^2 + 3 e_L^2]`` over the two wheel signals, e_s by
+    Simpson 1/3), and the uncompensated controller as the reference. A method fixes the
+    error weighting of the compensator training (:func:`teleop_sanfis.anfis.error_weights`,
+    restarted on each wheel's series) and the quadrature rule of ``e_s`` (9).
 One run (:func:`simulate`)
     The plant of :mod:`teleop_sanfis.dynamics` under the controller, sampled at ``t_k = k h``,
     with pre-drawn sensor and operator noise (:func:`draw_noise`), so that every method of a
@@ -71,6 +73,7 @@ METHODS = {
     "SANFIS": MethodSpec("SANFIS", "simpson13", "simpson13", True),
     "trapezoid": MethodSpec("trapezoid", "trapezoid", "trapezoid", True),
     "simpson38": MethodSpec("simpson38", "simpson38", "simpson38", True),
+    "layer1_printed": MethodSpec("layer1_printed", "layer1_printed", "simpson13", True),
 }
 
 
@@ -114,16 +117,18 @@ class FuzzyCompensator:
     """
 
     def __init__(self, model: ANFIS, torque_limit: float):
-        if not isinstance(model, ANFIS) or model.n_inputs != 3:
+        if not isinstance(model, ANFIS):
             raise ValueError("model must be an ANFIS with n_inputs=3")
-        if model.consequent_coefficients is None:
+        if model.consequent_coefficients is None or not hasattr(model, "n_features_in_"):
             raise ValueError("model must be fitted")
+        if model.n_features_in_ != 3:
+            raise ValueError(f"model must be an ANFIS with n_inputs=3, got {model.n_features_in_}")
         self.model = model
         self.torque_limit = float(torque_limit)
 
     def __call__(self, features):
         """Torques (N m) for the two wheels from ``features`` of shape (2, 3)."""
-        out = self.model.predict(features)
+        out = self.model.predict_unchecked(np.asarray(features, dtype=float))
         return np.clip(out, -self.torque_limit, self.torque_limit)
 
 

@@ -7,8 +7,9 @@ The experiment (one Monte Carlo seed, :func:`run_seed`)
     2. *Training data*: one run of the uncompensated controller (``"baseline"``) on the
        random command (:func:`teleop_sanfis.training.training_data`).
     3. *Training*: one :class:`~teleop_sanfis.anfis.ANFIS` per method on these data, with the
-       method's ``error_rule`` (uniform = ANFIS, ``"simpson13"`` = SANFIS, ...), all from the
-       same initial MF jitter (:func:`teleop_sanfis.training.train_compensator`).
+       method's ``error_rule`` (uniform = ANFIS, ``"simpson13"`` = SANFIS, ...; quadrature
+       weights restarted on each wheel's series, :func:`teleop_sanfis.training.training_series`),
+       all from the same initial MF jitter (:func:`teleop_sanfis.training.train_compensator`).
     4. *Test*: every method on the same test command (``cfg.test_waypoints``), the same
        terrain and the same noise realization; the compensator output ``dhat`` is the
        fuzzy term of (17), and the accumulated error ``e_s`` of (9) is formed with the
@@ -30,7 +31,7 @@ from . import dynamics
 from .config import TeleopConfig
 from .controller import METHODS, FuzzyCompensator, TeleopController, TeleopRun, draw_noise, simulate
 from .metrics import convergence_time, convergence_window_samples, error_statistics, passivity_report
-from .training import train_compensator, training_data
+from .training import train_compensator, training_data, training_series
 
 __all__ = [
     "SeedResult",
@@ -102,8 +103,8 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
         compensator = None
         if spec.compensated:
             # the same initial jitter for every method of a seed: only the rule differs
-            result = train_compensator(*data, cfg, spec.error_rule, np.random.default_rng(init_seed),
-                                       epochs=epochs)
+            result = train_compensator(*data, cfg, spec.error_rule, init_seed, epochs=epochs,
+                                       series=training_series(data[0].shape[0]))
             trained[name] = result
             compensator = FuzzyCompensator(result.model, cfg.torque_limit)
             prediction = result.model.predict(data[0])

@@ -11,6 +11,8 @@ is in ``report/README.md``.
 
 from __future__ import annotations
 
+import os
+import platform
 from functools import partial
 
 import numpy as np
@@ -27,17 +29,56 @@ from .montecarlo import MonteCarloResult
 from .paper import PAPER_TABLES
 from .tables import error_tables, table1
 
-__all__ = ["results_payload", "write_results", "read_results"]
+__all__ = ["results_payload", "timings_payload", "machine", "write_results", "read_results"]
 
 #: ``write_results(name, payload, *, headline=None, directory=None)``, stamped ``teleop_sanfis``.
 write_results = partial(_results.write_results, package="teleop_sanfis", version=__version__)
+
+
+def machine():
+    """The machine the wall-clock times were measured on (platform, processor, CPU count, versions)."""
+    return {"platform": platform.platform(), "machine": platform.machine(),
+            "processor": platform.processor() or "not reported", "cpu_count": os.cpu_count(),
+            "python": platform.python_version(), "numpy": np.__version__,
+            "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "not set")}
+
+
+def timings_payload(mc: MonteCarloResult, *, quick: bool):
+    """The machine-dependent part of Table 1, for ``timings/teleop_training.json``.
+
+    Per compensated method: 95 % intervals over the seeds of the training wall time (the whole
+    fit, and up to 90 % of the improvement), the per-seed values, the test-run simulation time,
+    the Monte Carlo total, the machine (:func:`machine`) and the paper's printed seconds, which
+    are inconsistent with each other (Table 1: SANFIS 15-20 s; Sec. 6: "within 15 seconds").
+    Write it with ``write_results(..., directory=repro_core.paths.timings_dir())``.
+    """
+    rows = {}
+    for method in mc.methods:
+        row = {"simulation_s": confidence_interval(mc.values(method, lambda s, m: s.simulation_seconds[m]))}
+        if METHODS[method].compensated:
+            row["training_wall_s"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["wall_seconds"]))
+            row["training_wall_to_converge_s"] = confidence_interval(
+                mc.values(method, lambda s, m: s.training[m]["wall_seconds_to_converge"]))
+            row["training_wall_s_per_seed"] = [float(s.training[method]["wall_seconds"]) for s in mc.seeds]
+        rows[method] = row
+    return {
+        "quick": bool(quick),
+        "machine": machine(),
+        "monte_carlo": {"n_seeds": mc.n_seeds, "epochs": mc.epochs, "wall_s": float(mc.wall_seconds),
+                        "training_samples": int(2 * round(mc.cfg.training_horizon / mc.cfg.control_period) - 2)},
+        "table1_wall": rows,
+        "paper": {"table1_s": PAPER_TABLES["table1"], "text_SANFIS_within_s": PAPER_TABLES["conv15"],
+                  "inconsistency": "Table 1 gives 15-20 s pre-training time for SANFIS, Section 6 says "
+                                   "'almost within 15 seconds'; neither states the machine or the data size"},
+    }
 
 
 def results_payload(mc: MonteCarloResult, *, quick: bool, extra=None):
     """Everything of teleop.json except the headline (schema in report/README.md).
 
     Machine-dependent wall-clock times (training time, simulation time) are left out, so
-    that two builds write identical files; the notebook displays them.
+    that two builds write identical files; they go to ``timings/`` (:func:`timings_payload`).
     """
     cfg = mc.cfg
     t1 = table1(mc)

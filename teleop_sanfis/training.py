@@ -9,12 +9,14 @@ Training data (:func:`training_data`)
     load torque over the following period from the sampled wheel equation,
     ``d_k = tau_s,k - b_w (w_k + w_{k+1}) / 2 - I_w (w_{k+1} - w_k) / h`` with the measured
     (noisy) wheel speeds ``w``. Right-wheel samples then left-wheel samples, each in time
-    order.
+    order: two time series, labelled by :func:`training_series` (0 right, 1 left), so
+    that a quadrature weighting restarts at the first left-wheel sample instead of
+    running a Simpson panel across the join of the two series.
 Training (:func:`train_compensator`)
     One :class:`~teleop_sanfis.anfis.ANFIS` per method with the method's ``error_rule``
-    (uniform = ANFIS, ``"simpson13"`` = SANFIS, Section 4.4, layers (18)-(23)). The
-    wall-clock training time and the epochs to convergence are the training columns of
-    the paper's Table 1.
+    (uniform = ANFIS, ``"simpson13"`` = SANFIS, Section 4.4, layers (18)-(23)), with the
+    series labels. The wall-clock training time and the epochs to convergence are the
+    training columns of the paper's Table 1.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from .controller import TeleopRun
 
 __all__ = [
     "training_data",
+    "training_series",
     "TrainingResult",
     "train_compensator",
 ]
@@ -52,6 +55,20 @@ def training_data(run: TeleopRun, cfg: TeleopConfig):
     X = np.concatenate([run.features[:-1, 0, :], run.features[:-1, 1, :]])
     y = np.concatenate([load[:, 0], load[:, 1]])
     return X, y
+
+
+def training_series(n_samples):
+    """Series label of every row of :func:`training_data`: 0 (right wheel), then 1 (left wheel).
+
+    Parameters
+    ----------
+    n_samples : int
+        Rows of the training data (even: two wheels of equal length).
+    """
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) \
+            or n_samples < 2 or n_samples % 2:
+        raise ValueError(f"n_samples must be an even integer >= 2 (two wheels), got {n_samples!r}")
+    return np.repeat([0, 1], int(n_samples) // 2)
 
 
 @dataclass(frozen=True)
@@ -81,8 +98,8 @@ class TrainingResult:
     train_weighted_rmse: np.ndarray
 
 
-def train_compensator(X, y, cfg: TeleopConfig, error_rule, rng: np.random.Generator,
-                      epochs=None) -> TrainingResult:
+def train_compensator(X, y, cfg: TeleopConfig, error_rule, random_state,
+                      epochs=None, series=None) -> TrainingResult:
     """Train the compensator ANFIS with Jang's hybrid rule.
 
     Parameters
@@ -95,10 +112,13 @@ def train_compensator(X, y, cfg: TeleopConfig, error_rule, rng: np.random.Genera
         ``n_mfs``, ``epochs``, ``step_size``, ``init_jitter``, ``ridge``.
     error_rule : str or None
         ``ANFIS(error_rule=...)``: None for ANFIS, ``"simpson13"`` for SANFIS.
-    rng : numpy.random.Generator
-        Source of the initial MF jitter.
+    random_state : int or numpy.random.Generator
+        Seed of the initial MF jitter (``ANFIS(random_state=...)``; a generator is copied,
+        not consumed).
     epochs : int, optional
         Overrides ``cfg.epochs``.
+    series : array_like, optional
+        Series labels of the rows (:func:`training_series`); None: one series.
 
     Returns
     -------
@@ -123,13 +143,13 @@ def train_compensator(X, y, cfg: TeleopConfig, error_rule, rng: np.random.Genera
         if not np.all(np.isfinite(arr)):
             bad = int(np.sum(~np.isfinite(arr)))
             raise ValueError(f"{name} contains {bad} NaN or inf value(s); training data must be finite")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
+    if isinstance(random_state, bool) or not isinstance(random_state, int | np.integer | np.random.Generator):
+        raise ValueError(f"random_state must be an int or a numpy.random.Generator, got {random_state!r}")
     epochs = cfg.epochs if epochs is None else epochs
-    model = ANFIS(n_inputs=3, n_mfs=cfg.n_mfs, step_size=cfg.step_size, ridge=cfg.ridge,
-                  error_rule=error_rule, init_jitter=cfg.init_jitter, rng=rng)
+    model = ANFIS(n_inputs=3, n_mfs=cfg.n_mfs, epochs=epochs, step_size=cfg.step_size, ridge=cfg.ridge,
+                  error_rule=error_rule, init_jitter=cfg.init_jitter, random_state=random_state)
     start = time.perf_counter()
-    history = model.fit(X, y, epochs=epochs)
+    history = model.fit(X, y, series=series).history_
     elapsed = time.perf_counter() - start
     curve = history.train_weighted_rmse
     final = curve[history.selected_epoch]

@@ -61,20 +61,20 @@ def jang_benchmarks(*, mackey_glass_epochs=500, sinc_epochs=500, three_input_epo
     """
     runs = []
     X_train, y_train, X_check, y_check = mackey_glass_benchmark_data()
-    model = ANFIS(4, 2)
-    history = model.fit(X_train, y_train, epochs=mackey_glass_epochs, validation=(X_check, y_check))
+    model = ANFIS(4, 2, epochs=mackey_glass_epochs).fit(X_train, y_train, validation=(X_check, y_check))
+    history = model.history_
     runs.append(BenchmarkRun("Mackey-Glass, 16 rules, 104 parameters", mackey_glass_epochs,
                              {"rmse_train": float(history.train_rmse[-1]), "rmse_check": float(history.validation_rmse[-1]),
                               "ndei_check": float(ndei(y_check, model.predict(X_check)))},
                              history.train_rmse, history.validation_rmse))
     X, z = sinc_benchmark_data()
     for step_size in (0.01, 0.1):
-        history = ANFIS(2, 4, step_size=step_size).fit(X, z, epochs=sinc_epochs)
+        history = ANFIS(2, 4, epochs=sinc_epochs, step_size=step_size).fit(X, z).history_
         runs.append(BenchmarkRun(f"sinc, 16 rules, initial step {step_size}", sinc_epochs,
                                  {"rmse_train": float(history.train_rmse[-1])}, history.train_rmse, None))
     X_train, y_train, X_check, y_check = three_input_benchmark_data()
-    model = ANFIS(3, 2)
-    history = model.fit(X_train, y_train, epochs=three_input_epochs)
+    model = ANFIS(3, 2, epochs=three_input_epochs).fit(X_train, y_train)
+    history = model.history_
     runs.append(BenchmarkRun("three-input function, 8 rules", three_input_epochs,
                              {"ape_train_percent": float(average_percentage_error(y_train, model.predict(X_train))),
                               "ape_check_percent": float(average_percentage_error(y_check, model.predict(X_check)))},

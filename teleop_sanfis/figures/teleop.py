@@ -27,7 +27,7 @@ __all__ = [
 
 _WHEELS = ("right", "left")
 _COLORS = {"baseline": "0.55", "ANFIS": "tab:blue", "SANFIS": "tab:red",
-           "trapezoid": "tab:green", "simpson38": "tab:purple"}
+           "trapezoid": "tab:green", "simpson38": "tab:purple", "layer1_printed": "tab:brown"}
 
 
 def command_and_path_figure(run, cfg):

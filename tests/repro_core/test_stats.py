@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from repro_core.stats import bootstrap_interval, paired_difference, t_interval
+from repro_core.stats import bootstrap_interval, minimal_detectable_difference, paired_difference, t_interval
 
 
 def test_t_interval_covers_the_mean_at_its_nominal_rate():
@@ -57,3 +57,14 @@ def test_paired_bootstrap_of_a_ratio_of_means():
     reduction = bootstrap_interval((a, b), np.random.default_rng(0), paired=True,
                                    statistic=lambda x, y, axis=-1: 1 - x.mean(axis) / y.mean(axis))
     assert reduction.low < 0.9 < reduction.high and reduction.high - reduction.low < 0.01
+
+
+def test_minimal_detectable_difference_matches_the_paired_t_test_power():
+    # n = 10, sd 1: a paired t-test has 80 % power at a true difference of about 0.994
+    assert minimal_detectable_difference(1.0, 10) == pytest.approx(0.994, abs=0.005)
+    assert minimal_detectable_difference(2.0, 10) == pytest.approx(2 * 0.994, abs=0.01)
+    assert minimal_detectable_difference(0.0, 5) == 0.0
+    with pytest.raises(ValueError, match="n must be an integer >= 2"):
+        minimal_detectable_difference(1.0, 1)
+    with pytest.raises(ValueError, match="power"):
+        minimal_detectable_difference(1.0, 5, power=1.0)

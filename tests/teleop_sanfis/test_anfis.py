@@ -112,7 +112,7 @@ def test_single_epoch_fit_is_pure_least_squares_on_model_data():
     X = rng.uniform(-1.0, 1.0, (150, 2))
     truth = ANFIS(2, 2).initialize_premises(X)
     truth.set_parameters(consequent_coefficients=rng.normal(size=(4, 3)))
-    history = ANFIS(2, 2).fit(X, truth.predict(X), epochs=1)
+    history = ANFIS(2, 2, epochs=1).fit(X, truth.predict(X)).history_
     assert history.train_rmse[0] < 1e-10
     assert history.n_epochs == 1
 
@@ -123,8 +123,8 @@ def test_one_epoch_moves_premises_by_normalized_gradient_step():
     gradient = np.stack(reference.premise_gradient(X, z))
     expected = np.stack([reference.mf_widths, reference.mf_slopes, reference.mf_centers]) \
         - 0.01 * gradient / np.linalg.norm(gradient)
-    model = ANFIS(2, 4)
-    model.fit(X, z, epochs=2, select="last")      # epoch 2 starts from the stepped premises
+    model = ANFIS(2, 4, epochs=2, select="last")
+    model.fit(X, z)      # epoch 2 starts from the stepped premises
     stepped = np.stack([model.mf_widths, model.mf_slopes, model.mf_centers])
     np.testing.assert_allclose(stepped, expected, rtol=1e-12, atol=1e-14)
     assert np.linalg.norm(stepped - np.stack([reference.mf_widths, reference.mf_slopes,
@@ -154,7 +154,7 @@ def test_step_size_rule_reproduces_matlab_log():
 
 def test_fit_history_step_sizes_change_only_by_the_rule_factors():
     X, z = sinc_benchmark_data()
-    history = ANFIS(2, 4).fit(X, z, epochs=60)
+    history = ANFIS(2, 4, epochs=60).fit(X, z).history_
     assert history.step_size.shape == (60,)
     ratios = history.step_size[1:] / history.step_size[:-1]
     assert set(np.round(ratios, 12)) <= {1.0, 1.1, 0.9}
@@ -166,8 +166,8 @@ def test_fit_history_step_sizes_change_only_by_the_rule_factors():
 def test_selection_of_kept_parameters():
     Xt, yt, Xc, yc = three_input_benchmark_data()
     for select in ("train", "validation", "last"):
-        model = ANFIS(3, 2)
-        history = model.fit(Xt, yt, epochs=30, validation=(Xc, yc), select=select)
+        model = ANFIS(3, 2, epochs=30, select=select)
+        history = model.fit(Xt, yt, validation=(Xc, yc)).history_
         expected = {"train": np.argmin(history.train_rmse),
                     "validation": np.argmin(history.validation_rmse),
                     "last": 29}[select]
@@ -188,20 +188,20 @@ def test_quadrature_error_rule_is_weighted_least_squares_with_rule_weights():
     np.testing.assert_allclose(simpson.consequent_coefficients, manual.consequent_coefficients,
                                rtol=1e-9, atol=1e-12)
     assert not np.allclose(simpson.consequent_coefficients, uniform.consequent_coefficients)
-    history = ANFIS(2, 2, error_rule="simpson13").fit(X, y, epochs=5)
+    history = ANFIS(2, 2, epochs=5, error_rule="simpson13").fit(X, y).history_
     assert not np.allclose(history.train_rmse, history.train_weighted_rmse)
     for rule in ("rectangle", "trapezoid", "simpson38", "uniform"):
-        assert ANFIS(2, 2, error_rule=rule).fit(X, y, epochs=3).n_epochs == 3
+        assert ANFIS(2, 2, epochs=3, error_rule=rule).fit(X, y).history_.n_epochs == 3
 
 
-def test_fit_is_deterministic_and_rng_only_drives_jitter():
+def test_fit_is_deterministic_and_random_state_only_drives_jitter():
     X, z = sinc_benchmark_data()
-    first = ANFIS(2, 4).fit(X, z, epochs=15).train_rmse
-    second = ANFIS(2, 4).fit(X, z, epochs=15).train_rmse
+    first = ANFIS(2, 4, epochs=15).fit(X, z).history_.train_rmse
+    second = ANFIS(2, 4, epochs=15).fit(X, z).history_.train_rmse
     np.testing.assert_array_equal(first, second)
-    jitter_a = ANFIS(2, 4, init_jitter=0.2, rng=np.random.default_rng(1))
-    jitter_b = ANFIS(2, 4, init_jitter=0.2, rng=np.random.default_rng(1))
-    jitter_c = ANFIS(2, 4, init_jitter=0.2, rng=np.random.default_rng(2))
+    jitter_a = ANFIS(2, 4, init_jitter=0.2, random_state=np.random.default_rng(1))
+    jitter_b = ANFIS(2, 4, init_jitter=0.2, random_state=1)
+    jitter_c = ANFIS(2, 4, init_jitter=0.2, random_state=2)
     for m in (jitter_a, jitter_b, jitter_c):
         m.initialize_premises(X)
     np.testing.assert_array_equal(jitter_a.mf_centers, jitter_b.mf_centers)
@@ -238,6 +238,13 @@ def test_rmse_ape_and_ndei_match_known_answers():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"n_inputs": 0}, "n_inputs"),
+    ({"n_inputs": 3}, "n_inputs=3"),
+    ({"n_inputs": 2, "epochs": 0}, "epochs"),
+    ({"n_inputs": 2, "epochs": 2.5}, "epochs"),
+    ({"n_inputs": 2, "select": "best"}, "select"),
+    ({"n_inputs": 2, "warm_start": "yes"}, "warm_start"),
+    ({"n_inputs": 2, "init_jitter": -0.1}, "init_jitter"),
+    ({"n_inputs": 2, "max_rules": 0}, "max_rules"),
     ({"n_inputs": 2.0}, "n_inputs"),
     ({"n_inputs": 2, "n_mfs": 1}, "n_mfs"),
     ({"n_inputs": 2, "step_size": 0.0}, "step_size"),
@@ -246,11 +253,14 @@ def test_rmse_ape_and_ndei_match_known_answers():
     ({"n_inputs": 2, "ridge": -1.0}, "ridge"),
     ({"n_inputs": 2, "error_rule": "gauss"}, "error_rule"),
     ({"n_inputs": 2, "least_squares_driver": "gelss"}, "least_squares_driver"),
-    ({"n_inputs": 2, "rng": 3}, "rng"),
+    ({"n_inputs": 2, "random_state": "seed"}, "random_state"),
+    ({"n_inputs": 2, "random_state": -1}, "random_state"),
 ])
-def test_bad_constructor_arguments(kwargs, match):
+def test_bad_hyperparameters_are_stored_by_the_constructor_and_named_by_fit(kwargs, match):
+    model = ANFIS(**kwargs)                      # scikit-learn convention: __init__ only stores
+    assert model.get_params()[next(iter(kwargs))] == kwargs[next(iter(kwargs))]
     with pytest.raises(ValueError, match=match):
-        ANFIS(**kwargs)
+        model.fit(*_xy())
 
 
 def _xy():
@@ -259,41 +269,44 @@ def _xy():
 
 
 @pytest.mark.parametrize("mutate, match", [
-    (lambda X, y: (X, y[:-1]), "y has 19 samples"),
-    (lambda X, y: (X[:, :1], y), "columns"),
-    (lambda X, y: (X[None], y), "2-D"),
+    (lambda X, y: (X, y[:-1]), r"inconsistent numbers of samples: \[20, 19\]"),
+    (lambda X, y: (X[:, :1], y), "X has 1 features, but ANFIS is expecting 2"),
+    (lambda X, y: (X[None], y), "dim 3"),
     (lambda X, y: (np.where(np.arange(20)[:, None] == 3, np.nan, X), y), "X contains NaN"),
-    (lambda X, y: (X, np.where(np.arange(20) == 3, np.inf, y)), "y contains NaN or inf"),
-    (lambda X, y: (X, np.c_[y, y]), "y must be 1-D"),
+    (lambda X, y: (X, np.where(np.arange(20) == 3, np.inf, y)), "y contains infinity"),
+    (lambda X, y: (X, np.c_[y, y]), "y should be a 1d array"),
 ])
 def test_bad_training_data(mutate, match):
     X, y = mutate(*_xy())
     with pytest.raises(ValueError, match=match):
-        ANFIS(2).fit(X, y, epochs=2)
+        ANFIS(2, epochs=2).fit(X, y)
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"epochs": 0}, "epochs"),
-    ({"epochs": 2.5}, "epochs"),
     ({"validation": (np.zeros((3, 3)), np.zeros(3))}, "validation X"),
     ({"validation": (np.zeros((3, 2)), np.zeros(4))}, "validation y"),
     ({"validation": np.zeros(3)}, "validation"),
-    ({"select": "validation"}, "validation"),
-    ({"select": "best"}, "select"),
     ({"sample_weight": np.ones(19)}, "sample_weight"),
+    ({"series": np.zeros(19)}, "series"),
+    ({"series": np.r_[np.zeros(5), np.ones(10), np.zeros(5)]}, "contiguous"),
     ({"sample_weight": -np.ones(20)}, "sample_weight"),
     ({"sample_weight": np.zeros(20)}, "weights"),
 ])
 def test_bad_fit_arguments(kwargs, match):
     X, y = _xy()
     with pytest.raises(ValueError, match=match):
-        ANFIS(2).fit(X, y, **{"epochs": 2, **kwargs})
+        ANFIS(2, epochs=2).fit(X, y, **kwargs)
+
+
+def test_select_validation_without_validation_data_raises_naming_validation():
+    with pytest.raises(ValueError, match="validation"):
+        ANFIS(2, epochs=2, select="validation").fit(*_xy())
 
 
 def test_sample_weight_conflicts_with_quadrature_rule():
     X, y = _xy()
     with pytest.raises(ValueError, match="sample_weight"):
-        ANFIS(2, error_rule="simpson13").fit(X, y, epochs=2, sample_weight=np.ones(20))
+        ANFIS(2, epochs=2, error_rule="simpson13").fit(X, y, sample_weight=np.ones(20))
 
 
 def test_predict_before_fit_and_wrong_columns():
@@ -302,10 +315,41 @@ def test_predict_before_fit_and_wrong_columns():
     with pytest.raises(NotFittedError, match="fit"):
         model.predict(X)
     assert issubclass(NotFittedError, ValueError)
-    model.fit(X, y, epochs=2)
-    with pytest.raises(ValueError, match="3 columns, expected n_inputs=2"):
+    model.set_params(epochs=2).fit(X, y)
+    with pytest.raises(ValueError, match="X has 3 features, but ANFIS is expecting 2 features"):
         model.predict(np.zeros((4, 3)))
     with pytest.raises(ValueError, match="NaN"):
         model.predict(np.full((1, 2), np.nan))
     with pytest.raises(ValueError, match="mf_widths"):
         model.set_parameters(mf_widths=np.ones((3, 2)))
+
+
+# ----------------------------------------------------------------- SANFIS readings
+
+def test_quadrature_error_weights_restart_on_every_series():
+    from teleop_sanfis.anfis import error_weights
+    series = np.repeat([0, 1], 7)
+    w = error_weights(14, "simpson13", series)
+    np.testing.assert_allclose(w[:7], quadrature.weights(7, 1.0, "simpson13"))
+    np.testing.assert_allclose(w[7:], quadrature.weights(7, 1.0, "simpson13"))
+    # run across the join, composite Simpson would give the join samples 2-4 weights
+    assert not np.allclose(w, quadrature.weights(14, 1.0, "simpson13"))
+    np.testing.assert_allclose(error_weights(14, "simpson13"), quadrature.weights(14, 1.0, "simpson13"))
+
+
+def test_layer1_as_printed_weighs_the_first_signal_once_and_the_others_three_times():
+    from teleop_sanfis.anfis import error_weights
+    w = error_weights(9, "layer1_printed", np.repeat([0, 1, 2], 3))
+    np.testing.assert_allclose(w, np.r_[np.full(3, 1 / 3), np.ones(6)])   # h/3 [e1^2 + 3 (e2^2 + e3^2)]
+    np.testing.assert_allclose(error_weights(4, "layer1_printed"), 1 / 3)  # one signal: uniform
+
+
+def test_fit_with_series_equals_explicit_per_series_weights():
+    from teleop_sanfis.anfis import error_weights
+    t = np.linspace(0.0, 4.0, 41)
+    X = np.column_stack([np.sin(t), np.cos(t)])
+    y = np.sin(2.0 * t) + 0.3 * t
+    series = (np.arange(41) >= 20).astype(int)
+    a = ANFIS(2, 2, epochs=3, error_rule="simpson13").fit(X, y, series=series)
+    b = ANFIS(2, 2, epochs=3).fit(X, y, sample_weight=error_weights(41, "simpson13", series))
+    np.testing.assert_allclose(a.consequent_coefficients, b.consequent_coefficients, rtol=1e-9, atol=1e-12)

@@ -10,7 +10,7 @@ from repro_core.claims import claims_frame
 from teleop_sanfis import claims, controller, dynamics, metrics, montecarlo, quadrature, studies, tables, training
 from teleop_sanfis.anfis import ANFIS
 from teleop_sanfis.config import TeleopConfig
-from teleop_sanfis.results import read_results, results_payload, write_results
+from teleop_sanfis.results import read_results, results_payload, timings_payload, write_results
 
 
 def _short_config(**changes):
@@ -148,7 +148,31 @@ def test_a_quantity_that_does_not_respond_to_compensation_is_untestable_and_a_bi
     assert q_s.verdict.category == "not reproduced" and q_s.verdict.closest is not None
 
 
-# ============================================================================ bad input
+def test_every_sanfis_reading_runs_in_the_experiment_and_enters_the_claim_rows_with_a_power_note(tmp_path):
+    cfg = _short_config()
+    methods = ("baseline", "ANFIS", "SANFIS", "layer1_printed", "trapezoid", "simpson38")
+    mc = montecarlo.monte_carlo(cfg, 2, methods)
+    payload = results_payload(mc, quick=True)
+    rows = claims.claims(payload, page="p", cell_tag=None)
+    error_rows = [r for r in rows if r.paper.target in ("teleop:table2", "teleop:table3", "teleop:table4")]
+    for row in error_rows:
+        names = [r.label for r in row.readings]
+        assert names[:4] == [f"RMS(ANFIS) / RMS({m})" for m in ("SANFIS", "layer1_printed", "trapezoid", "simpson38")]
+        assert "power (2 paired seeds)" in row.verdict.reason
+    # the wall-clock times stay out of the results file and go, with the machine, to timings/
+    assert "training_wall_s" not in payload["table1"]["SANFIS"]
+    timing = timings_payload(mc, quick=True)
+    assert timing["machine"]["cpu_count"] >= 1 and timing["machine"]["platform"]
+    assert len(timing["table1_wall"]["SANFIS"]["training_wall_s_per_seed"]) == 2
+    assert "15-20 s" in timing["paper"]["inconsistency"]
+    write_results("teleop_training", timing, directory=tmp_path)
+
+
+def test_training_series_label_the_right_wheel_then_the_left_wheel():
+    np.testing.assert_array_equal(training.training_series(6), [0, 0, 0, 1, 1, 1])
+    with pytest.raises(ValueError, match="n_samples must be an even integer"):
+        training.training_series(5)
+
 
 def test_training_rejects_bad_data():
     cfg = _short_config()
@@ -168,7 +192,7 @@ def test_training_rejects_bad_data():
     with pytest.raises(ValueError, match="y contains 1 NaN or inf"):
         training.train_compensator(X, y_inf, cfg, None, rng)
     with pytest.raises(ValueError, match="n_mfs must be >= 2"):
-        ANFIS(3, n_mfs=1)
+        ANFIS(3, n_mfs=1).fit(X, y)
 
 
 def test_simulation_and_experiment_reject_bad_input():

@@ -43,7 +43,7 @@ def test_anfis_beats_jangs_mackey_glass_errors_within_100_epochs():
     # 0.00143, checking 0.00137 (500 epochs: 0.00132 / 0.00130). Jang (1993) reports
     # about 0.0016 / 0.0015 after 500 epochs on his own integration of the series.
     Xt, yt, Xc, yc = mackey_glass_benchmark_data()
-    history = ANFIS(4, 2).fit(Xt, yt, epochs=100, validation=(Xc, yc))
+    history = ANFIS(4, 2, epochs=100).fit(Xt, yt, validation=(Xc, yc)).history_
     assert history.train_rmse[0] > 0.0025          # the premise steps must do the work
     assert history.train_rmse[-1] < 0.0017
     assert history.validation_rmse[-1] < 0.0017
@@ -53,8 +53,8 @@ def test_anfis_beats_jangs_mackey_glass_errors_within_100_epochs():
 def test_anfis_fits_the_sinc_surface_to_rmse_below_0_03_within_100_epochs():
     # Measured with step_size 0.1: RMSE 0.105 (epoch 1) -> 0.0210 after 100 epochs.
     X, z = sinc_benchmark_data()
-    model = ANFIS(2, 4, step_size=0.1)
-    history = model.fit(X, z, epochs=100)
+    model = ANFIS(2, 4, epochs=100, step_size=0.1)
+    history = model.fit(X, z).history_
     assert history.train_rmse[-1] < 0.03
     assert rmse(z, model.predict(X)) == pytest.approx(history.train_rmse.min())
 
@@ -62,8 +62,8 @@ def test_anfis_fits_the_sinc_surface_to_rmse_below_0_03_within_100_epochs():
 def test_anfis_three_input_ape_stays_below_0_1_and_1_5_percent():
     # Measured after 200 epochs: APE 0.068 % (training), 1.198 % (checking).
     Xt, yt, Xc, yc = three_input_benchmark_data()
-    model = ANFIS(3, 2)
-    model.fit(Xt, yt, epochs=200)
+    model = ANFIS(3, 2, epochs=200)
+    model.fit(Xt, yt)
     assert average_percentage_error(yt, model.predict(Xt)) < 0.1
     assert average_percentage_error(yc, model.predict(Xc)) < 1.5
 
