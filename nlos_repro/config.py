@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from repro_core.config import ConfigError, Deviation, FrozenConfig, require_array, require_number
+from repro_core.config import (ConfigError, Deviation, FrozenConfig, require_array, require_integer, require_number,
+                               require_pair)
 
 from .model import SPEED_OF_LIGHT
 from .smoothing import validate_coefficients
@@ -89,6 +90,10 @@ class SectionV(FrozenConfig):
         s_k(t) = (b_1(t) - b_{k+1}(t)) / c (ns), b_r the excess path of receiver r.
     nlos_ramp : float
         Duration (s) of the raised-cosine switch-on and switch-off of each episode.
+    nlos_random_episodes : int
+        Number of episodes of a random NLOS realisation (:func:`nlos_repro.scenario.random_nlos_episodes`).
+    nlos_random_duration, nlos_random_excess : tuple of float
+        Ranges (s; m) of the uniformly drawn durations and excess paths of a random realisation.
     actuator_episodes : tuple of (int, float, float, float)
         Actuator-bias episodes of (24) ``(channel, start s, end s, amplitude)``: channel 1
         adds to Delta d (m per step), channel 2 to Delta theta (rad per step).
@@ -141,6 +146,9 @@ class SectionV(FrozenConfig):
     reference_clockwise: bool = True
     nlos_episodes: tuple = ((2, 50.0, 120.0, 3.0), (4, 160.0, 230.0, 2.0), (1, 260.0, 320.0, 1.5))
     nlos_ramp: float = 10.0
+    nlos_random_episodes: int = 3
+    nlos_random_duration: tuple = (40.0, 80.0)
+    nlos_random_excess: tuple = (1.5, 3.0)
     actuator_episodes: tuple = ((1, 80.0, 200.0, 0.15), (2, 220.0, 300.0, math.radians(1.5)))
     truth_gains: tuple = (0.5, 0.05, 1.0)
     pf_particles: int = 1000
@@ -325,6 +333,16 @@ def deviations(cfg: SectionV | None = None) -> list[Deviation]:
             "smoothly; the TDOA biases follow from (1).",
         ),
         Deviation(
+            "nlos_random_episodes, nlos_random_duration, nlos_random_excess", "Fig. 3(b)",
+            "one NLOS realisation shown",
+            f"{cfg.nlos_random_episodes} episodes per random realisation, receivers uniform on 1-4, durations "
+            f"uniform on {cfg.nlos_random_duration[0]:g}-{cfg.nlos_random_duration[1]:g} s, excess paths uniform "
+            f"on {cfg.nlos_random_excess[0]:g}-{cfg.nlos_random_excess[1]:g} m, starts uniform in the horizon",
+            "A verdict should not rest on one NLOS realisation: the Monte Carlo over realisations "
+            "(notebook 2) gives intervals that include the realisation-to-realisation spread; the ranges "
+            "bracket the configured episodes.",
+        ),
+        Deviation(
             "actuator_episodes", "Fig. 3(a), (24)", "actuator bias f(t) shown, not specified",
             "; ".join(f"channel {ch}: {a:.4g} from {t0:g} to {t1:g} s" for ch, t0, t1, a in cfg.actuator_episodes),
             "Smooth episodes like the sensor biases, one per command channel.",
@@ -423,6 +441,11 @@ def _validate(cfg: SectionV) -> None:
     _episodes(cfg, "nlos_episodes", channels=(1, 2, 3, 4))
     _episodes(cfg, "actuator_episodes", channels=(1, 2))
     require_number(cfg, "nlos_ramp", minimum=0)
+    require_integer(cfg, "nlos_random_episodes", minimum=0)
+    for name in ("nlos_random_duration", "nlos_random_excess"):
+        lo, hi = require_pair(cfg, name)
+        if not 0.0 < lo <= hi:
+            raise ConfigError(name, f"need 0 < min <= max, got {getattr(cfg, name)!r}")
     gains = require_array(cfg, "truth_gains", (3,))
     if np.any(gains < 0):
         raise ConfigError("truth_gains", f"gains must be non-negative, got {gains.tolist()}")

@@ -25,9 +25,9 @@ from repro_core.stats import t_interval
 from .config import SectionV
 from .estimators.bounds import posterior_crlb
 from .localization import FilterDesign, baseline_model, pose_errors, run_baselines, run_hinf
-from .scenario import simulate_localization
+from .scenario import random_nlos_episodes, simulate_localization
 
-__all__ = ["SIGMA_V_READINGS", "noise_readings", "reading_row", "reading_space"]
+__all__ = ["SIGMA_V_READINGS", "noise_readings", "reading_row", "reading_space", "nlos_realisations"]
 
 #: Standard deviations of the position disturbance v_1, v_2 (m per step) swept: as printed first.
 SIGMA_V_READINGS = (1.0, 0.3, 0.1, 0.03)
@@ -110,3 +110,30 @@ def reading_space(cfg: SectionV, designs: dict, ts, n_runs: int, rng: np.random.
     rngs = rng.spawn(len(readings))
     return {label: reading_row(cfg, designs, ts, changes, n_runs, r, n_particles=n_particles)
             for (label, changes), r in zip(readings, rngs)}
+
+
+def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_runs: int, rng: np.random.Generator, *,
+                      n_particles=None) -> dict:
+    """Monte Carlo over random NLOS realisations (:func:`nlos_repro.scenario.random_nlos_episodes`).
+
+    Each realisation draws its episodes, then ``n_runs`` scenario runs under them
+    (:func:`reading_row`). The summary interval of a filter is the t-interval of its
+    per-realisation means, so it includes the realisation-to-realisation spread.
+
+    Returns
+    -------
+    dict
+        ``{"episodes": [...], "rows": [...], "summary": {filter label: MeanInterval}}``.
+    """
+    if int(n_realisations) != n_realisations or n_realisations < 2:
+        raise ValueError(f"n_realisations: need an integer >= 2 for an interval, got {n_realisations!r}")
+    episodes, rows = [], []
+    for r in rng.spawn(int(n_realisations)):
+        draw, run_rng = r.spawn(2)
+        eps = random_nlos_episodes(cfg, draw)
+        episodes.append(eps)
+        rows.append(reading_row(cfg, designs, ts, {"nlos_episodes": eps}, n_runs, run_rng, n_particles=n_particles))
+    labels = rows[0]["filters"]
+    summary = {k: t_interval([row["filters"][k].mean for row in rows]) for k in labels}
+    return {"episodes": episodes, "rows": rows, "summary": summary}
+

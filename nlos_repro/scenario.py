@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import SectionV
+from .config import ConfigError, SectionV
 from .model import motion, output_map
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "episode_signal",
     "sensor_bias",
     "nlos_directions",
+    "random_nlos_episodes",
     "actuator_bias",
     "tracking_law",
     "simulate_localization",
@@ -157,6 +158,32 @@ def sensor_bias(cfg: SectionV, timepts=None):
     timepts = _timepts(cfg) if timepts is None else np.asarray(timepts, dtype=float)
     excess = episode_signal(timepts, cfg.nlos_episodes, 4, cfg.nlos_ramp)  # metres, per receiver
     return (excess[:, :1] - excess[:, 1:]) / cfg.c
+
+
+def random_nlos_episodes(cfg: SectionV, rng: np.random.Generator):
+    """One random NLOS realisation: ``cfg.nlos_random_episodes`` episodes for ``nlos_episodes``.
+
+    Receivers uniform on 1-4, durations and excess paths uniform on ``cfg.nlos_random_duration``
+    and ``cfg.nlos_random_excess``, starts uniform such that each episode ends within the horizon.
+
+    Returns
+    -------
+    tuple of (int, float, float, float)
+        Episodes ``(receiver, start s, end s, excess path m)``, sorted by start.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    k = cfg.nlos_random_episodes
+    span = cfg.horizon * cfg.dt
+    if cfg.nlos_random_duration[1] > span:
+        raise ConfigError("nlos_random_duration", f"episodes up to {cfg.nlos_random_duration[1]:g} s do not fit "
+                          f"the horizon of {span:g} s")
+    duration = rng.uniform(*cfg.nlos_random_duration, size=k)
+    start = rng.uniform(0.0, 1.0, size=k) * (span - duration)
+    receiver = rng.integers(1, 5, size=k)
+    excess = rng.uniform(*cfg.nlos_random_excess, size=k)
+    order = np.argsort(start)
+    return tuple((int(receiver[i]), float(start[i]), float(start[i] + duration[i]), float(excess[i])) for i in order)
 
 
 def nlos_directions(cfg: SectionV, timepts=None):

@@ -9,7 +9,7 @@ from nlos_repro.config import SectionV
 
 @pytest.fixture(scope="module")
 def setup():
-    cfg = SectionV(horizon=60, nlos_episodes=((2, 10.0, 30.0, 2.0),), actuator_episodes=())
+    cfg = SectionV(horizon=60, nlos_episodes=((2, 10.0, 30.0, 2.0),), actuator_episodes=(), nlos_random_duration=(10.0, 30.0))
     ts = fuzzy.build_ts_model(cfg, n_grid=61)
     return cfg, ts, localization.design_filters(cfg, ts)
 
@@ -40,3 +40,18 @@ def test_reading_row_refuses_something_that_is_not_a_design(setup):
     cfg, ts, _ = setup
     with pytest.raises(TypeError, match="FilterDesign"):
         readings.reading_row(cfg, {"smoothing": object()}, ts, {}, 2, np.random.default_rng(0))
+
+
+def test_random_nlos_realisations_are_seeded_inside_the_horizon_and_give_an_interval(setup):
+    from nlos_repro.scenario import random_nlos_episodes
+
+    cfg, ts, designs = setup
+    a = random_nlos_episodes(cfg, np.random.default_rng(3))
+    assert a == random_nlos_episodes(cfg, np.random.default_rng(3)) and len(a) == cfg.nlos_random_episodes
+    assert all(1 <= r <= 4 and 0 <= t0 < t1 <= cfg.horizon * cfg.dt and cfg.nlos_random_excess[0] <= e
+               for r, t0, t1, e in a)
+    study = readings.nlos_realisations(cfg, designs, ts, 3, 2, np.random.default_rng(5), n_particles=30)
+    s = study["summary"]["EKF pose (filtered)"]
+    assert s.n == 3 and s.low < s.mean < s.high and len(study["episodes"]) == 3
+    with pytest.raises(ValueError, match="n_realisations"):
+        readings.nlos_realisations(cfg, designs, ts, 1, 2, np.random.default_rng(5))
