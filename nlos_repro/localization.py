@@ -335,3 +335,21 @@ def monte_carlo_table(errors, summaries, bounds, nlos_steps, *, run=0) -> pd.Dat
                      "RMSE / PCRLB (bias-free, same form)": rmse / bounds[f"PCRLB pose model, {form}"],
                      "RMSE / oracle PCRLB (same form)": rmse / bounds[f"oracle PCRLB (NLOS set known), {form}"]})
     return pd.DataFrame(rows)
+
+
+def filters_and_bounds(mc_table: pd.DataFrame, bounds: dict) -> dict:
+    """The ``filters`` and ``bounds`` entries of ``localization.json`` (schema in ``report/README.md``).
+
+    Returns
+    -------
+    dict
+        ``{"filters": {label: {"rmse", "mean_error"}}, "bounds": {"pcrlb_filtered_rmse",
+        "pcrlb_predicted_rmse", "oracle_rmse", "oracle_predicted_rmse"}}``; the labels say
+        whether an estimate is filtered or predicted.
+    """
+    filters = {row["filter"]: {"rmse": row["RMSE"], "mean_error": row["MC mean"]} for _, row in mc_table.iterrows()}
+    return {"filters": filters,
+            "bounds": {"pcrlb_filtered_rmse": bounds["PCRLB pose model, filtered"],
+                       "pcrlb_predicted_rmse": bounds["PCRLB pose model, predicted"],
+                       "oracle_rmse": bounds["oracle PCRLB (NLOS set known), filtered"],
+                       "oracle_predicted_rmse": bounds["oracle PCRLB (NLOS set known), predicted"]}}
