@@ -8,9 +8,28 @@ so that tests can count what was drawn.
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-__all__ = ["box", "arrow"]
+__all__ = ["canvas", "box", "arrow"]
+
+
+def canvas(ax, *, figsize, xlim, ylim, top=0.95):
+    """An axes without frame for a block diagram: ``ax`` if given, else a new figure of ``figsize``.
+
+    Returns
+    -------
+    fig, ax
+    """
+    if ax is None:
+        fig, ax = plt.subplots(figsize=figsize)
+        fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=top)
+    else:
+        fig = ax.figure
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_axis_off()
+    return fig, ax
 
 
 def box(ax, name, center, width, height, title, lines, *, colors=None, line_fontsize=9.0):

@@ -17,8 +17,6 @@ from __future__ import annotations
 
 from functools import partial
 
-import matplotlib.pyplot as plt
-
 from repro_core import diagrams
 
 __all__ = ["fig2_block_diagram", "fig2_dimensions", "BLOCKS"]
@@ -102,14 +100,7 @@ def fig2_block_diagram(cfg, filter_sys, tracking_sys, design=None, *, ax=None):
         from ..tracking import TrackingDesign
         design = TrackingDesign()
     k = fig2_dimensions(cfg, filter_sys, tracking_sys)
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(14, 8.0))
-        fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.95)
-    else:
-        fig = ax.figure
-    ax.set_xlim(0, 17.9)
-    ax.set_ylim(-0.3, 9.9)
-    ax.set_axis_off()
+    fig, ax = diagrams.canvas(ax, figsize=(14, 8.0), xlim=(0, 17.9), ylim=(-0.3, 9.9), top=0.95)
     R = r"\mathbb{R}"
     Xb, Xh = r"\bar{X}", r"\hat{\bar{X}}"
 

@@ -212,14 +212,7 @@ def fig2_control_structure(cfg=None, model=None, *, ax=None):
     n_in = cfg.n_inputs_fuzzy if model is None else model.n_inputs
     n_mfs = cfg.n_mfs if model is None else model.n_mfs
     n_rules = n_mfs ** n_in if model is None else model.n_rules
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(15, 6.6))
-        fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.94)
-    else:
-        fig = ax.figure
-    ax.set_xlim(0, 19.6)
-    ax.set_ylim(0.2, 9.4)
-    ax.set_axis_off()
+    fig, ax = diagrams.canvas(ax, figsize=(15, 6.6), xlim=(0, 19.6), ylim=(0.2, 9.4), top=0.94)
     y, yf, yb = 6.0, 6.55, 5.45     # box centre, forward and backward signal lines
     h = 2.6
     human = _box(ax, "human", (1.45, y), 2.7, h, "Human operator",
