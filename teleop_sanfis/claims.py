@@ -20,6 +20,11 @@ Rules
   times (:func:`repro_core.claims.judge_effect`).
 * "within 15 s": the upper end of the interval of SANFIS' convergence time below 15 s, every
   seed converged (:func:`repro_core.claims.judge_threshold`).
+* passivity of (4)-(6) (:func:`passivity_claim`): the smallest energy the master-slave channel
+  absorbs, over the delays, delay kinds, operator grips and layers of the delay study
+  (:mod:`teleop_sanfis.channel`), must stay above ``-cfg.channel_energy_tolerance``
+  (:func:`repro_core.claims.judge_threshold`). Headline: the paper's coupling (no passivity layer),
+  worst case over the runs; then the wave-variable layer, worst case; then every run.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from .montecarlo import MonteCarloResult
 from .paper import CRITERIA, PAPER_TABLES, claim
 from .tables import error_tables, table1
 
-__all__ = ["verdicts", "claims"]
+__all__ = ["verdicts", "claims", "passivity_claim"]
 
 #: The SANFIS readings (method of :data:`teleop_sanfis.controller.METHODS`, words), headline first;
 #: why this one is the headline: :func:`teleop_sanfis.config.deviations`, entry "SANFIS".
@@ -242,3 +247,62 @@ def _difference_verdict(ci):
     if ci["low"] > 0:
         return "contradicted"
     return "not reproduced (no difference resolved)"
+
+
+def passivity_claim(rows, cfg, *, page, cell_tag):
+    """The claim 'the coordination (4)-(6) makes the teleoperator passive', from the delay study.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`teleop_sanfis.channel.study_rows` (``layer``, ``kind``, ``delay_s``, ``grip``,
+        ``min_energy_J``, ``diverged``, ``divergence_time_s``, ``max_abs_q_m_m``).
+    cfg : TeleopConfig
+        Supplies ``channel_energy_tolerance``.
+
+    Returns
+    -------
+    Claim
+    """
+    paper = claim("passivity")
+    tol = cfg.channel_energy_tolerance
+    plain = [r for r in rows if r["layer"] == "plain"]
+    wave = [r for r in rows if r["layer"] == "wave"]
+    if not plain:
+        raise ValueError("rows: the delay study must include the plain coupling (the paper's scheme)")
+
+    def span(sel):
+        return ", ".join(f"{d:g}" for d in sorted({r["delay_s"] for r in sel}))
+
+    readings = [Reading(f"paper's coupling (no passivity layer), worst over delays {span(plain)} s",
+                        min(r["min_energy_J"] for r in plain), None,
+                        f"{sum(r['diverged'] for r in plain)} of {len(plain)} runs diverged")]
+    for r in plain:  # the readings are the paper's scheme only; the wave layer is beyond the paper (note)
+        note = (f"diverged at {r['divergence_time_s']:g} s" if r["diverged"]
+                else f"bounded, max |q_m| = {r['max_abs_q_m_m']:.3g} m")
+        readings.append(Reading(f"{r['layer']}, {r['kind']} delay {r['delay_s']:g} s, operator {r['grip']}",
+                                r["min_energy_J"], None, note))
+    verdict = judge_threshold(paper, readings, -tol, below=False,
+                              criterion=f"channel energy >= -{tol:g} J: passive")
+    zero = [r for r in plain if r["delay_s"] == 0.0]
+    delayed = [r for r in plain if r["delay_s"] > 0.0]
+    released = [r for r in delayed if r["grip"] == "released"]
+    note = []
+    if zero:
+        note.append(f"without delay the paper's coupling is passive (min E = {min(r['min_energy_J'] for r in zero):.3g} J)")
+    if delayed:
+        worst = [r for r in delayed if r["min_energy_J"] < -tol]
+        note.append(f"with a delay it generates energy in {len(worst)} of {len(delayed)} runs (min E down to "
+                    f"{min(r['min_energy_J'] for r in delayed):.3g} J)")
+    if released:
+        div = sorted({r["delay_s"] for r in released if r["diverged"]})
+        note.append("after the operator lets go it diverges at delays " + (", ".join(f"{d:g}" for d in div) + " s"
+                                                                        if div else "none"))
+    if wave:
+        note.append(f"the wave-variable layer, which the paper does not have, keeps E >= {min(r['min_energy_J'] for r in wave):.3g} J "
+                    f"and {'every run bounded' if not any(r['diverged'] for r in wave) else 'some runs diverge'}")
+    verdict = verdict.with_note("; ".join(note))
+    ours = (f"min E: plain {readings[0].value:.3g} J"
+            + (f", wave {min(r['min_energy_J'] for r in wave):.3g} J" if wave else "")
+            + f"; plain runs diverged: {sum(r['diverged'] for r in plain)}/{len(plain)}")
+    return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)

@@ -149,6 +149,22 @@ class TeleopConfig(FrozenConfig):
         Training has converged at the first epoch whose weighted RMSE lies within this
         fraction of the run's total improvement above the final value (0.1: 90% of the
         improvement made).
+    channel_delays : tuple of float
+        One-way delays (s) of the master-slave channel tried by the delay study
+        (:mod:`teleop_sanfis.channel`); whole multiples of the control period, increasing.
+    channel_delay_variation : float
+        Time-varying delay: ``T (1 - nu r(t))`` with ``nu`` this value and ``r`` in [0, 1].
+    channel_variation_period : float
+        Knot spacing (s) of the random piecewise-linear delay profile ``r(t)``.
+    wave_impedance : float
+        Wave impedance ``b`` (N m s/rad) of the scattering transformation.
+    channel_study_horizon : float
+        Duration (s) of each run of the delay study (the test command from ``t = 0``).
+    channel_energy_tolerance : float
+        Rounding slack (J) below 0 still counted as a passive channel.
+    channel_release_time : float
+        Time (s) at which the operator lets go of the device in the ``"released"`` runs of
+        the delay study.
     seed : int
         Root seed; seed ``k`` of the Monte Carlo uses ``numpy.random.default_rng([seed, k])``.
     """
@@ -220,6 +236,14 @@ class TeleopConfig(FrozenConfig):
     convergence_band: float = 0.05
     convergence_window: float = 1.0
     training_convergence_tol: float = 0.1
+    # communication channel (delay study)
+    channel_delays: tuple = (0.0, 0.05, 0.1, 0.25, 0.5)
+    channel_delay_variation: float = 0.5
+    channel_variation_period: float = 0.25
+    wave_impedance: float = 3.0
+    channel_study_horizon: float = 20.0
+    channel_energy_tolerance: float = 1e-9
+    channel_release_time: float = 10.0
     seed: int = 2020
 
     def _check(self):
@@ -478,6 +502,27 @@ def deviations(cfg: TeleopConfig | None = None) -> list[Deviation]:
             "wall-clock. The band is not given: the band dependence is shown.",
         ),
         Deviation(
+            "channel_delays, channel_delay_variation, channel_variation_period, wave_impedance, "
+            "channel_study_horizon, channel_release_time, channel_energy_tolerance",
+            "(4)-(6), Lemma 1, Sec. 1 (refs [5], [6])",
+            "no communication channel and no delay: the slave uses q_m and the master Theta_s of the same instant; "
+            "'system (1)-(2) is passive with respect of controller (6)'; refs [5], [6] (delayed power network, "
+            "time-domain passivity) are cited but not used",
+            f"delay study (teleop_sanfis.channel) on a reduced per-axis model: one-way delays "
+            f"{', '.join(f'{d:g}' for d in cfg.channel_delays)} s, constant and time-varying in "
+            f"[{1 - cfg.channel_delay_variation:g} T, T] (random piecewise linear, knots every "
+            f"{cfg.channel_variation_period:g} s), sampled at the control period, in-order delivery; plain delayed "
+            f"coupling vs Niemeyer-Slotine wave variables, b = {cfg.wave_impedance:g} N m s/rad, with wave-energy "
+            f"limiting for the time-varying delay; operator holding the device, or letting go at "
+            f"{cfg.channel_release_time:g} s; {cfg.channel_study_horizon:g} s runs; passive if the channel energy "
+            f">= -{cfg.channel_energy_tolerance:g} J",
+            "Passivity matters in teleoperation because of the channel delay, which the paper leaves out; 0.5 s "
+            "covers the usual range of networked teleoperation. b = K_s matches the wave impedance to the slave's "
+            "velocity servo. Releasing the device is the standard worst case (only D_m is left to damp the loop). "
+            "The reduced model (no slip, body inertia reflected to the wheels, no acceleration feed-forward of (6) "
+            "at the slave) keeps the study linear and fast; the full plant is not run with a delay.",
+        ),
+        Deviation(
             "Table 1 wall time", "Table 1, Sec. 6",
             "Table 1: pre-training time 15-20 s for SANFIS; Sec. 6: SANFIS 'requires by far the "
             "shortest pre-training time almost within 15 seconds' -- the paper's two statements "
@@ -502,12 +547,13 @@ _POSITIVE = (
     "slip_speed_floor", "resistance_speed_scale", "patch_edge", "control_period",
     "slave_damping_gain", "torque_limit", "test_horizon", "training_horizon",
     "training_level_max", "step_size", "convergence_band", "convergence_window", "training_convergence_tol",
+    "channel_variation_period", "wave_impedance", "channel_study_horizon", "channel_release_time",
 )
 _NONNEGATIVE = (
     "human_damping", "human_tremor_std", "gamma_master_cross", "wheel_friction", "yaw_damping",
     "firm_rolling_resistance", "loose_rolling_resistance", "patch_jitter",
     "slave_stiffness_gain", "force_feedback_gain", "encoder_speed_noise",
-    "device_velocity_noise", "init_jitter", "ridge",
+    "device_velocity_noise", "init_jitter", "ridge", "channel_energy_tolerance",
 )
 
 
@@ -570,6 +616,40 @@ def _validate(cfg: TeleopConfig) -> None:
             f"RK4 step {cfg.integration_step:g} s is too long for the traction stiffness "
             f"({cfg.traction_stiffness_rate():.4g} 1/s; step x rate = {stiffness:.3g} > 2.5): "
             "increase substeps"))
+    _channel(cfg)
+
+
+def _channel(cfg):
+    if not 0.0 <= cfg.channel_delay_variation < 1.0:
+        raise ConfigError("channel_delay_variation", f"must lie in [0, 1), got {cfg.channel_delay_variation!r}")
+    try:
+        delays = np.asarray(cfg.channel_delays, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("channel_delays", f"expected delays in seconds, got {cfg.channel_delays!r}") from None
+    if delays.ndim != 1 or delays.size < 1 or not np.all(np.isfinite(delays)):
+        raise ConfigError("channel_delays", f"expected at least one finite delay (s), got {cfg.channel_delays!r}")
+    if np.any(delays < 0) or np.any(np.diff(delays) <= 0):
+        raise ConfigError("channel_delays", f"delays must be non-negative and strictly increasing, got {delays.tolist()}")
+    h = cfg.control_period
+    if np.any(np.abs(np.rint(delays / h) * h - delays) > 1e-9):
+        raise ConfigError("channel_delays", f"delays must be whole multiples of the control period {h:g} s, "
+                          f"got {delays.tolist()}")
+    if delays[-1] > 0.5 * cfg.channel_study_horizon:
+        raise ConfigError("channel_delays", f"largest delay {delays[-1]:g} s exceeds half the study horizon "
+                          f"{cfg.channel_study_horizon:g} s")
+    positive = delays[delays > 0]
+    if positive.size and (1.0 - cfg.channel_delay_variation) * positive[0] < h:
+        raise ConfigError("channel_delay_variation", (
+            f"the time-varying delay (1 - {cfg.channel_delay_variation:g}) x {positive[0]:g} s would fall below "
+            f"one control period ({h:g} s)"))
+    if cfg.channel_variation_period < h:
+        raise ConfigError("channel_variation_period", f"must be at least the control period {h:g} s, "
+                          f"got {cfg.channel_variation_period!r}")
+    if abs(round(cfg.channel_study_horizon / h) * h - cfg.channel_study_horizon) > 1e-9:
+        raise ConfigError("channel_study_horizon", "must be a whole multiple of the control period")
+    if cfg.channel_release_time >= cfg.channel_study_horizon:
+        raise ConfigError("channel_release_time", f"the operator must let go before the end of the study run "
+                          f"({cfg.channel_release_time:g} s >= {cfg.channel_study_horizon:g} s)")
 
 
 def _patches(cfg):

@@ -3,7 +3,8 @@
 Suganya & Arulmozhi, "Passive Adaptive Network Fuzzy Inference Controller Based wheeled
 Mobile Robot", WSEAS Trans. Systems 19, 2020: Table 1 (pre-training / convergence time of
 ANFIS and SANFIS), Tables 2-4 (the errors of the wheel angle, the master and the slave
-coordinates) and the claim "within 15 seconds all the trajectories are convergent".
+coordinates), the claim "within 15 seconds all the trajectories are convergent" and the claim that
+the coordination (4)-(6) makes the teleoperator passive (Lemma 1).
 These are reference values to set results against, never results.
 """
 
@@ -58,6 +59,14 @@ def _claims():
     out.append(PaperClaim("conv15", "teleop:conv15", "with SANFIS all trajectories converge within 15 s",
                           f"within {PAPER_TABLES['conv15']:g} s", PAPER_TABLES["conv15"],
                           "convergence time of every SANFIS trajectory, s", "Section 5"))
+    out.append(PaperClaim(
+        "passivity", "teleop:passivity",
+        "the coordination (4)-(6) makes the master/slave teleoperator passive "
+        "('system (1)-(2) is passive with respect of controller (6)', Lemma 1)",
+        "qualitative: (5) int Theta^T tauhat dt >= -gamma", None,
+        "smallest energy absorbed by the master-slave channel over a run, "
+        "E = int (F_m x_m - F_s x_s) dt, J (>= 0: passive)",
+        "Sec. 3 (5), Lemma 1 and its proof; Abstract ('stability shown via its passivity'); Sec. 6"))
     return {c.key: c for c in out}
 
 

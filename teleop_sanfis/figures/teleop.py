@@ -20,6 +20,7 @@ __all__ = [
     "fig4_coordination_error",
     "fig6_wheel_angle_error",
     "passivity_figure",
+    "channel_figure",
     "training_curves_figure",
     "monte_carlo_figure",
     "convergence_band_figure",
@@ -117,6 +118,68 @@ def passivity_figure(reports, t, cfg):
     axes[0, 0].legend(fontsize=6)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
+    fig.tight_layout()
+    return fig
+
+
+def channel_figure(study, rows, cfg, delays=None):
+    """Channel energy over time and stability against delay, with and without the wave layer.
+
+    Parameters
+    ----------
+    study : teleop_sanfis.channel.ChannelStudy
+    rows : list of dict
+        :func:`teleop_sanfis.channel.study_rows` of ``study``.
+    cfg : TeleopConfig
+    delays : sequence of float, optional
+        Delays whose energy is drawn (default: the two largest).
+
+    Panels: (a), (b) the channel energy ``E(t) = int (F_m x_m - F_s x_s) dt`` (symmetric log
+    scale) for constant delays with the operator holding the device and letting go at
+    ``cfg.channel_release_time`` (dotted line); (c) the largest ``|q_m|`` over the run, in device
+    workspaces, against the delay (a cross marks a diverged run, frozen at the divergence bound).
+    """
+    all_delays = sorted({spec[2] for spec in study.specs})
+    delays = all_delays[-2:] if delays is None else list(delays)
+    colors = {"plain": "tab:red", "wave": "tab:blue"}
+    styles = dict(zip(delays, ("--", "-", ":", "-.")))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    grips = sorted({spec[3] for spec in study.specs}, key=("held", "released").index)
+    for ax, grip in zip(axes[:2], grips):
+        for layer in ("plain", "wave"):
+            for d in delays:
+                try:
+                    r = study.index(layer, "constant", d, grip)
+                except KeyError:
+                    continue
+                ax.plot(study.t, study.energy[:, r], color=colors[layer], ls=styles.get(d, "-"), lw=1.1,
+                        label=f"{layer}, T = {d:g} s")
+        ax.axhline(0.0, color="k", lw=0.6)
+        if grip == "released":
+            ax.axvline(cfg.channel_release_time, color="0.4", lw=0.8, ls=":")
+        ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set(xlabel="t (s)", ylabel="channel energy E (J)",
+               title=f"({'ab'[grips.index(grip)]}) constant delay, operator {grip}")
+        ax.legend(fontsize=7)
+    ax = axes[2]
+    markers = {"held": "o", "released": "s"}
+    for layer in ("plain", "wave"):
+        for kind, ls in (("constant", "-"), ("varying", "--")):
+            for grip in grips:
+                sel = [r for r in rows if r["layer"] == layer and r["kind"] == kind and r["grip"] == grip]
+                if not sel:
+                    continue
+                d = [r["delay_s"] for r in sel]
+                y = [r["max_abs_q_m_m"] / cfg.master_workspace for r in sel]
+                ax.plot(d, y, color=colors[layer], ls=ls, marker=markers[grip], ms=4, lw=1,
+                        mfc="none" if kind == "varying" else colors[layer], label=f"{layer}, {kind}, {grip}")
+                div = [(dd, yy) for dd, yy, r in zip(d, y, sel) if r["diverged"]]
+                if div:
+                    ax.plot(*zip(*div), "kx", ms=7, zorder=5)
+    ax.set_yscale("log")
+    ax.set(xlabel="one-way delay T (s)", ylabel="max |q_m| / workspace",
+           title="(c) stability vs delay (x: diverged)")
+    ax.legend(fontsize=6, ncol=2, loc="center right")
     fig.tight_layout()
     return fig
 

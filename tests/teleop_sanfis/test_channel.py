@@ -1,0 +1,141 @@
+"""teleop_sanfis.channel: the delayed master-slave channel, with and without wave variables."""
+
+import math
+
+import numpy as np
+import pytest
+
+from repro_core.claims import CATEGORIES
+from teleop_sanfis import channel, claims, dynamics
+from teleop_sanfis.config import ConfigError, TeleopConfig
+from teleop_sanfis.controller import TeleopController
+
+
+@pytest.fixture(scope="module")
+def study():
+    cfg = TeleopConfig()
+    result = channel.channel_study(cfg, channel.study_rng(cfg))
+    return cfg, result, channel.study_rows(result, cfg)
+
+
+def test_zero_delay_reproduces_the_undelayed_coupling_of_the_controller():
+    """At zero delay both layers are the direct coupling: the master displays -K_f Theta_s of the same sample."""
+    cfg = TeleopConfig(human_tremor_std=0.0)
+    horizon = 3.0
+    res = channel.channel_study(cfg, np.random.default_rng(0), delays=(0.0,), grips=("held",), horizon=horizon)
+    # the same reduced plant driven by TeleopController's force feedback and accumulated error
+    ad, bd = channel.reduced_plant_matrices(cfg, cfg.human_stiffness, cfg.human_damping)
+    ctrl = TeleopController(cfg)
+    n = int(round(horizon / cfg.control_period))
+    q_h, qd_h, _ = dynamics.WaypointCommand(cfg.test_waypoints)(np.arange(n) * cfg.control_period)
+    z = np.zeros((2, 3))
+    q_m = [z[:, 0].copy()]
+    for k in range(n):
+        out = ctrl.control(z[:, 0], z[:, 1], z[:, 2])
+        tau_s = np.clip(-cfg.slave_damping_gain * out["big_theta_s"] - cfg.slave_stiffness_gain * out["e_s"],
+                        -cfg.torque_limit, cfg.torque_limit)
+        force = out["tau_m"] + cfg.human_stiffness * q_h[k] + cfg.human_damping * qd_h[k]
+        z = z @ ad.T + np.stack([force, tau_s], axis=-1) @ bd.T
+        q_m.append(z[:, 0].copy())
+    for r in range(len(res.specs)):
+        np.testing.assert_allclose(res.q_m[:, r], np.array(q_m), rtol=1e-9, atol=1e-12)
+        assert np.all(res.energy[:, r] == 0.0)          # the identity two-port absorbs nothing
+
+
+def test_wave_variables_keep_the_channel_passive_for_every_delay_tried(study):
+    cfg, _, rows = study
+    wave = [r for r in rows if r["layer"] == "wave"]
+    assert {r["delay_s"] for r in wave} == set(cfg.channel_delays) and {r["kind"] for r in wave} == {"constant", "varying"}
+    for r in wave:
+        assert r["min_energy_J"] >= -1e-9, r
+        assert r["passive"] and not r["diverged"], r
+
+
+def test_plain_delayed_coupling_generates_energy_and_diverges_at_the_largest_delay(study):
+    cfg, _, rows = study
+    largest = max(cfg.channel_delays)
+    plain = [r for r in rows if r["layer"] == "plain" and r["delay_s"] == largest]
+    assert all(r["min_energy_J"] < -1e-3 and not r["passive"] for r in plain)
+    assert all(r["diverged"] for r in plain if r["grip"] == "released")
+    assert all(not r["diverged"] for r in rows if r["delay_s"] == 0.0)
+
+
+def test_wave_energy_with_a_constant_delay_is_the_energy_of_the_waves_in_flight():
+    """Constant delay d: E(t_n) = h/2 (sum of the last d forward and backward waves sent)^2 >= 0."""
+    cfg = TeleopConfig()
+    res = channel.channel_study(cfg, np.random.default_rng(1), delays=(0.1,), layers=("wave",), kinds=("constant",),
+                                grips=("held",), horizon=2.0)
+    assert np.min(res.energy) >= 0.0 and res.energy[-1, 0] > 0.0
+
+
+def test_the_arrival_index_delivers_in_order_and_never_from_the_future():
+    delays = np.array([0, 2, 2, 1, 5, 5, 0, 3])
+    a = channel.arrival_index(delays)
+    assert a.tolist() == [0, 0, 0, 2, 2, 2, 6, 6]
+    assert np.all(np.diff(a) >= 0) and np.all(a <= np.arange(delays.size))
+
+
+def test_the_time_varying_delay_stays_between_its_bounds_and_is_seeded():
+    cfg = TeleopConfig()
+    d1 = channel.delay_profile(cfg, 0.5, 2000, "varying", np.random.default_rng(3))
+    d2 = channel.delay_profile(cfg, 0.5, 2000, "varying", np.random.default_rng(3))
+    assert np.array_equal(d1, d2)
+    assert d1.min() >= round(0.5 * (1 - cfg.channel_delay_variation) / cfg.control_period) and d1.max() <= 50
+    assert d1.max() - d1.min() > 10
+    assert np.all(channel.delay_profile(cfg, 0.25, 10, "constant", np.random.default_rng(3)) == 25)
+
+
+def test_the_wave_transformation_conserves_power_and_the_limiter_caps_energy():
+    b, ks = 3.0, 3.0
+    x_m, v_m = 1.7, -0.4
+    f_m, u_m = channel.wave_master(b, x_m, v_m)
+    assert f_m * x_m == pytest.approx(0.5 * (u_m**2 - v_m**2))
+    x_s, f_s, v_s = channel.wave_slave(b, ks, 0.9, 0.3)
+    assert f_s * x_s == pytest.approx(0.5 * (0.9**2 - v_s**2))
+    assert f_s == pytest.approx(ks * (x_s - 0.3))
+    out = channel.limit_wave(np.array([2.0, -2.0, 0.5]), np.zeros(3), np.array([0.01, 0.01, 1.0]), 0.01)
+    assert out[0] == pytest.approx(math.sqrt(2.0)) and out[1] == pytest.approx(-math.sqrt(2.0)) and out[2] == 0.5
+
+
+def test_the_study_is_deterministic_for_a_seeded_generator(study):
+    cfg, res, _ = study
+    again = channel.channel_study(cfg, channel.study_rng(cfg))
+    assert np.array_equal(res.energy, again.energy) and np.array_equal(res.q_m, again.q_m)
+    with pytest.raises(ValueError, match="Generator"):
+        channel.channel_study(cfg, 12)
+    with pytest.raises(ValueError, match="layer"):
+        channel.channel_study(cfg, np.random.default_rng(0), layers=("tdpa",))
+
+
+def test_the_passivity_claim_row_is_partly_reproduced_only_without_delay(study):
+    cfg, _, rows = study
+    row = claims.passivity_claim(rows, cfg, page="04_teleop_sanfis", cell_tag="claims")
+    assert row.paper.key == "passivity" and row.verdict.category in CATEGORIES
+    assert row.verdict.category == "partly reproduced"
+    assert row.readings[0].label.startswith("paper's coupling") and row.readings[0].value < 0
+    assert " delay 0 s" in row.verdict.closest.label  # the paper's scheme is passive only without delay
+    plain = [r for r in rows if r["layer"] == "plain"]
+    assert len(row.readings) == 1 + len(plain)  # the wave layer is beyond the paper: a note, not a reading
+    assert "wave-variable layer" in row.verdict.reason
+    row.to_row()
+
+
+@pytest.mark.parametrize("changes, field, reason", [
+    ({"channel_delays": (0.0, 0.055)}, "channel_delays", "multiples"),
+    ({"channel_delays": (0.1, 0.05)}, "channel_delays", "increasing"),
+    ({"channel_delays": (-0.1, 0.05)}, "channel_delays", "non-negative"),
+    ({"channel_delays": ()}, "channel_delays", "at least one"),
+    ({"channel_delays": (0.0, 15.0)}, "channel_delays", "half the study horizon"),
+    ({"channel_delay_variation": 1.0}, "channel_delay_variation", "[0, 1)"),
+    ({"channel_delays": (0.01,)}, "channel_delay_variation", "below one control period"),
+    ({"channel_variation_period": 0.001}, "channel_variation_period", "control period"),
+    ({"wave_impedance": 0.0}, "wave_impedance", "positive"),
+    ({"wave_impedance": float("nan")}, "wave_impedance", "finite"),
+    ({"channel_study_horizon": 20.005}, "channel_study_horizon", "multiple"),
+    ({"channel_release_time": 25.0}, "channel_release_time", "let go"),
+    ({"channel_energy_tolerance": -1.0}, "channel_energy_tolerance", "non-negative"),
+])
+def test_bad_channel_config_values_raise_with_the_field_name(changes, field, reason):
+    with pytest.raises(ConfigError, match=field) as info:
+        TeleopConfig(**changes)
+    assert info.value.field == field and reason in str(info.value)
