@@ -37,6 +37,7 @@ __all__ = [
     "fig7_claim",
     "remark1_claim",
     "best_shot_claim",
+    "controller_fuzzy_claim",
 ]
 
 _PROPOSED = "H-inf smoothing (predicted)"
@@ -196,12 +197,23 @@ def theorem1_claim(as_stated, rho, *, blocking_mode="", variant_label="coefficie
                  f"as stated: infeasible; scaled 0.95: rho* = {rho:.4g}", page, cell_tag)
 
 
-def theorem2_claim(rho, *, as_stated_note, page="03_tracking_control", cell_tag="claims"):
-    """Theorem 2's rho* = 0.8: no finite Step 1 solution as printed; our well-posed variant's rho*."""
+def theorem2_claim(rho, *, as_stated_note, range_check=None, page="03_tracking_control", cell_tag="claims"):
+    """Theorem 2's rho* = 0.8: no finite Step 1 solution as printed; our well-posed variant's rho*.
+
+    ``range_check`` (:func:`nlos_repro.tracking.operating_range_check` with the exact
+    linearisation) adds whether the variant's certificate covers the operating range.
+    """
     variant = Reading("robot-frame tracking error variant (notebook 3)", rho, None, "(43) verified on every block")
     verdict = not_reproducible_as_stated(
         "for a fixed heading the lateral direction and the bias states are uncontrollable, so (46) with Q1 > 0 fails",
         evidence=as_stated_note, variant=variant)
+    if range_check is not None:
+        r = range_check.report
+        verdict = verdict.with_note(
+            f"the variant's certificate {'covers' if range_check.covered else 'does not cover'} the operating range: "
+            f"with the exact linearization (43) is violated by up to {r.worst_rel:.2g} (relative; tolerance {r.rtol:g}) "
+            f"at {r.worst_label} (heading deg, turn, speed, rule)" if not range_check.covered else
+            f"the variant's certificate holds on the whole grid of headings and turns (worst {r.worst_rel:.2g})")
     return Claim(claim("theorem2_rho"), verdict, (Reading("as printed", None, None, as_stated_note), variant),
                  f"as stated: no finite Step 1 solution; variant rho* = {rho:.4g}", page, cell_tag)
 
@@ -286,3 +298,34 @@ def _alternative(filter_label, reading_label, v):
 def _claim(key, readings, verdict, page, cell_tag, context=""):
     head = readings[0]
     return Claim(claim(key), verdict.with_note(context), tuple(readings), f"{head.value:.3f}", page, cell_tag)
+
+
+def controller_fuzzy_claim(spread, *, after_step=5, page="03_tracking_control", cell_tag="fuzzy"):
+    """(32): the tracking controller is fuzzy, u = sum_j alpha_j K_j with rule-dependent gains K_j.
+
+    ``spread`` is :func:`nlos_repro.tracking.gain_spread` with the controller memberships of the
+    run from step ``after_step`` on. The headline reading is the spread of the rule gains,
+    max ||K_k - K_l||_2 / max ||K_k||_2; the gain the run actually applies, sum_l beta_l(t) K_l,
+    is a second reading. Our criterion (the paper gives none) is
+    ``CRITERIA["controller_fuzzy"]``.
+    """
+    paper = claim("controller_fuzzy")
+    threshold, words = CRITERIA["controller_fuzzy"]
+    lo, hi = np.asarray(spread["membership_min"], float), np.asarray(spread["membership_max"], float)
+    members = ", ".join(f"{a:.3f}-{b:.3f}" for a, b in zip(lo, hi))
+    readings = (
+        Reading(f"rule gains K_1..K_{spread['n_controller_rules']} of Step 1", spread["controller_gain_spread"], None,
+                f"largest gain norm {spread['controller_gain_norm']:.4g}"),
+        Reading(f"gain applied along the run, sum_l beta_l(t) K_l, t >= {after_step}", spread["effective_gain_spread"],
+                None, f"memberships beta_l(t) in [{members}]"),
+    )
+    verdict = judge_threshold(paper, readings, threshold, below=False, criterion=words)
+    if spread["controller_gain_spread"] < threshold:
+        verdict = verdict.with_note(
+            f"our controller is one linear gain: the rule gains differ by {spread['controller_gain_spread']:.2g} of "
+            f"their norm and the memberships along the run stay in [{members}] for t >= {after_step}; the fuzziness "
+            f"is in the observer (its heading-rule gains L_g differ by {spread['observer_gain_spread']:.2g} of the "
+            "largest)")
+    ours = (f"max ||K_k - K_l|| / ||K|| = {spread['controller_gain_spread']:.2g}; memberships [{members}] "
+            f"for t >= {after_step}")
+    return Claim(paper, verdict, readings, ours, page, cell_tag)

@@ -33,6 +33,10 @@ _CLAIMS = (
                "no number given", None, "feasibility of LMI (22) and rho* of (23)", "Theorem 1, Section V"),
     PaperClaim("theorem2_rho", "hinf:theorem2", "two-step design (49), (53)-(56) gives rho* = 0.8",
                "0.8", 0.8, "optimal attenuation rho* of (56)", "Section V"),
+    PaperClaim("controller_fuzzy", "hinf:theorem2",
+               "the tracking controller (32) is fuzzy: u = sum_j alpha_j K_j with rule-dependent gains K_j",
+               "qualitative ((32), Theorem 2)", None,
+               "spread of the controller rule gains, max ||K_k - K_l|| / max ||K_k||", "(32), (49), Section IV"),
     PaperClaim("eq61", "hinf:eq61", "performance ratio (61) about 0.7", "0.7", 0.7,
                "ratio (61) of tracking-error energy to disturbance energy over the run", "Section V, (61)"),
     PaperClaim("bias_transient", "hinf:fig3", "bias estimates converge during a short transient", "qualitative", None,
@@ -53,6 +57,7 @@ CRITERIA = {
     "avgerr_rel_tol": (0.1, "a value within 10 % of the printed one counts as reached"),
     "reduction_abs_tol": (0.1, "'about 90 %' counts as reached between 80 % and 100 %"),
     "remark1_abs_tol": (0.3, "an exponent within 0.3 of 1 counts as proportional"),
+    "controller_fuzzy": (0.01, "rule gains differ by at least 1 % of the largest gain"),
     "eq61_rel_tol": (0.2, "'about 0.7' counts as reached within 20 %"),
     "crossing_window_steps": (10, "'when crossing quadrants': within 10 steps (10 s) of an axis crossing"),
 }

@@ -14,7 +14,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["fig3_biases", "fig4_path", "fig5_states", "fig6_controls", "fig7_comparison"]
+__all__ = ["fig3_biases", "fig4_path", "fig5_states", "fig6_controls", "fig7_comparison", "fig_operating_range"]
 
 
 def fig3_biases(run, k=0):
@@ -114,6 +114,27 @@ def fig7_comparison(run_with, run_without, k=0, *, rmse_with=None, rmse_without=
     fig.tight_layout()
     return fig
 
+
+def fig_operating_range(check, *, rule_headings=None):
+    """(43) beyond the rule points: worst relative violation against the true heading, one line per turn.
+
+    ``check`` is a :class:`nlos_repro.tracking.OperatingRangeCheck`; the worst over its speeds is
+    drawn, with the tolerance (blocks above it fail) and the observer's heading rules marked.
+    """
+    deg = np.rad2deg(check.headings)
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    for a, w in enumerate(check.turns):
+        ax.plot(deg, check.rel[:, a, :].max(axis=1), marker=".", ms=3, lw=1, label=rf"$\Delta\theta_r$ = {w:+.4f}")
+    ax.axhline(check.report.rtol, color="k", ls="--", lw=1, label=f"tolerance {check.report.rtol:g}")
+    for th in () if rule_headings is None else np.rad2deg(np.asarray(rule_headings)) % 360:
+        ax.axvline(th, color="0.6", lw=0.8, ls=":")
+    ax.set_xlabel("true heading (deg); dotted: heading rules")
+    ax.set_ylabel(r"$\lambda_{max}$ / max(1, ||block||)")
+    ax.set_xlim(0, 360)
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.2))
+    ax.set_title("(43) with the designed P, K, L at the exact linearization (worst over speeds and C_j)")
+    fig.tight_layout()
+    return fig
 
 
 # ----------------------------------------------------------------------------- private

@@ -5,6 +5,10 @@
 :func:`closed_loop_combinations` assembles the closed loop (41) for every (controller
 pair, observer pair); :func:`design_tracking` runs both steps and :func:`verify_design`
 checks (43) on every combination with :func:`nlos_repro.lmi.theorem2.verify_theorem2`.
+:meth:`TrackingController.certificate` gives (43) as plain matrices (P, rho, per block A, H,
+W = Q_bar + F^T R F) for a check with numpy alone; :func:`operating_range_check` checks (43)
+with the designed P, K, L at the exact linearization between and beyond the rule points (a
+diagnostic); :func:`gain_spread` measures how different the rule gains and memberships are.
 """
 
 from __future__ import annotations
@@ -15,19 +19,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from repro_core.linsys import VerificationReport, hinf_norm_squared
+from repro_core.linsys import VerificationReport, block_report, group_identical, hinf_norm_squared
 
 from ..config import SectionV
-from ..fuzzy import TSModel, build_ts_model
-from ..lmi.theorem2 import ClosedLoop, Step1Result, Step2Result, design_step1, design_step2, verify_theorem2
+from ..fuzzy import TSModel, build_ts_model, circular_memberships
+from ..lmi.theorem2 import (ClosedLoop, Step1Result, Step2Result, design_step1, design_step2, theorem2_block,
+                            verify_theorem2)
 from ..lmi.verify import LMIVerificationError
-from .error_model import coupling_matrix, disturbance_matrix
-from .observer import ObserverSystem, controller_rules, observer_system
+from ..model import input_matrix
+from .error_model import coupling_matrix, disturbance_matrix, linear_error_model
+from .observer import ObserverSystem, controller_memberships, controller_rules, observer_system
 from .settings import TrackingDesign
 
 __all__ = [
     "TrackingController",
+    "OperatingRangeCheck",
     "closed_loop_combinations",
+    "operating_range_check",
+    "gain_spread",
     "design_tracking",
     "verify_design",
     "frozen_loop_hinf_norms",
@@ -87,6 +96,46 @@ class TrackingController:
                 "Step 2 solver": f"{self.step2.solver} ({self.step2.status}), {self.step2.n_lmis} LMI blocks",
                 "check of (43)": self.verification.message,
                 "design time s": self.design_time, "verification time s": self.verify_time}
+
+    def certificate(self) -> dict:
+        """(43) as plain matrices, checkable with numpy alone (``theorem2.json`` key ``certificate``).
+
+        For every distinct rule combination of :func:`closed_loop_combinations` (``all_pairs=False``)
+        the closed-loop matrix ``A``, the disturbance input ``H`` and the state weight
+        ``W = Q_bar + F^T R F`` (the K^T R K term included), so that (43) reads::
+
+            [[A^T P A - P + W, A^T P H], [H^T P A, H^T P H - rho I]] <= 0
+
+        with ``P = P_bar = diag(P1, P2, P3)``. A block passes if its largest eigenvalue is
+        ``<= rtol * max(1, ||block||_2)``. ``represents`` lists, per block, every
+        (k, l, i, j) of the K^2 J^2 combinations whose matrices are identical to it.
+        """
+        loops = closed_loop_combinations(self, all_pairs=False)
+        obs = self.observer
+        rep_of = {}
+        for b, lp in enumerate(loops):
+            k, l, i, j = lp.label
+            rep_of[(k, l, int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())] = b
+        represents = [[] for _ in loops]
+        J, Kc = obs.A.shape[0], self.K.shape[0]
+        for k in range(Kc):
+            for l in range(Kc):
+                for i in range(J):
+                    for j in range(J):
+                        key = (k, l, int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())
+                        represents[rep_of[key]].append([k, l, i, j])
+        return {
+            "P": self.P_bar, "rho": self.rho, "rtol": self.design.verify_rtol,
+            "inequality": "[[A^T P A - P + W, A^T P H], [H^T P A, H^T P H - rho I]] <= 0, i.e. lambda_max <= "
+                          "rtol * max(1, ||block||_2)",
+            "state": ["e (3)", "X_r (3)", f"e_bar ({obs.n_states})"],
+            "disturbance": [f"v_bar ({obs.H.shape[1]})", "r (3)"],
+            "pair_order": "[k, l, i, j]: controller rules (k: model, l: gain), observer rules (i: model and gain, "
+                          "j: output), 0-based",
+            "n_combinations": Kc * Kc * J * J,
+            "blocks": [{"pair": list(lp.label), "A": lp.A, "H": lp.H, "W": self.Q_bar + lp.F.T @ self.R @ lp.F,
+                        "represents": represents[b]} for b, lp in enumerate(loops)],
+        }
 
     def to_payload(self) -> dict:
         """Everything needed to re-check (43) outside the package, for ``theorem2.json``
@@ -303,3 +352,208 @@ def verify_design(ctrl: TrackingController, *, K=None, L=None, rho=None, P=None,
     loops = closed_loop_combinations(c, all_pairs=all_pairs)
     Ps = (c.P1, c.P2, c.P3) if P is None else P
     return verify_theorem2(loops, Ps, c.Q_bar, c.R, c.rho if rho is None else rho, rtol=c.design.verify_rtol)
+
+
+# ----------------------------------------------------------------------------- beyond the rule points
+
+
+@dataclass(frozen=True)
+class OperatingRangeCheck:
+    """(43) with the designed P_bar, K, L at the exact linearization on a grid of operating points.
+
+    Attributes
+    ----------
+    headings : (nh,) rad           true headings theta
+    turns : (nt,) rad/step         reference turns dth_r
+    speeds : (ns,) m/step          reference step lengths dd_r
+    rel : (nh, nt, ns)             worst lambda_max / max(1, ||block||) over the position rules C_j
+    lam : (nh, nt, ns)             lambda_max of that worst block
+    report : VerificationReport    over every block; labels (heading deg, turn, speed, j)
+    rule_points_rel : float        the same check at the rule points only (must pass: a self-test)
+    """
+
+    headings: np.ndarray
+    turns: np.ndarray
+    speeds: np.ndarray
+    rel: np.ndarray
+    lam: np.ndarray
+    report: VerificationReport = field(repr=False)
+    rule_points_rel: float = float("nan")
+
+    @property
+    def covered(self) -> bool:
+        """True when (43) holds at every grid point."""
+        return bool(self.report.passed)
+
+    def table(self) -> list[dict]:
+        """One row per (turn, speed): worst relative violation, where, and the share of headings that pass."""
+        rows = []
+        rtol = self.report.rtol
+        for a, w in enumerate(self.turns):
+            for b, d in enumerate(self.speeds):
+                r = self.rel[:, a, b]
+                h = int(np.argmax(r))
+                rows.append({"turn dth_r (rad/step)": float(w), "speed dd_r (m/step)": float(d),
+                             "worst lambda_max / max(1, ||block||)": float(r[h]),
+                             "its lambda_max": float(self.lam[h, a, b]),
+                             "at heading (deg)": float(np.rad2deg(self.headings[h])),
+                             "headings passing": f"{int(np.sum(r <= rtol))}/{r.size}"})
+        return rows
+
+    def as_dict(self) -> dict:
+        """Plain dict for results files."""
+        return {"headings_deg": np.rad2deg(self.headings), "turns": self.turns, "speeds": self.speeds,
+                "worst_rel": self.rel, "worst_lambda_max": self.lam, "covered": self.covered, "rule_points_rel": self.rule_points_rel,
+                "report": self.report.as_dict()}
+
+
+def _range_blocks(ctrl: TrackingController, theta, dth, dd, C_list, model="exact"):
+    """(43) blocks at (theta, dth_r, dd_r), one per output matrix C_j; ``model`` as in
+    :func:`operating_range_check`."""
+    obs, design = ctrl.observer, ctrl.design
+    n = obs.n_states
+    nv = obs.H.shape[1]
+    v0 = 5 if obs.smoothing else 0
+    beta = controller_memberships(design, dd, dth)
+    Kb = np.einsum("k,kmn->mn", beta, ctrl.K)
+    groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
+    th_pts = ctrl.ts.theta_points
+    mu = circular_memberships(np.array([theta]), th_pts)[0]
+    if model == "exact":
+        A_e, B_e = linear_error_model(dd, dth)
+        G = coupling_matrix(theta)
+        Hv = disturbance_matrix(theta, dth)
+        B_th = input_matrix(theta)
+    else:  # the T-S interpolation of every matrix, which the rule blocks cover by convexity
+        A_e, B_e = np.einsum("k,kij->ij", beta, ctrl.A_e), np.einsum("k,kij->ij", beta, ctrl.B_e)
+        G = sum(m * coupling_matrix(t) for m, t in zip(mu, th_pts))
+        Hv = sum(m * b * disturbance_matrix(t, w) for m, t in zip(mu, th_pts) for b, w in zip(beta, ctrl.rule_points[:, 1]))
+        B_th = np.einsum("g,gij->ij", mu, ctrl.ts.B_local[groups])
+    Gam = np.zeros((3, n))
+    Gam[:, obs.pose_slice] = G
+    Sig = np.zeros((2, n))
+    if obs.smoothing and design.cancel_actuator_bias:
+        Sig[:, :2] = np.eye(2)
+    A_o0 = obs.A[0].copy()
+    if obs.smoothing:
+        A_o0[obs.pose_slice, : obs.n_f] = B_th @ obs.H[: obs.n_f, :2].T  # B(theta) M_f^T
+    L_th = np.einsum("g,gij->ij", mu, ctrl.L[groups])
+    P_bar = ctrl.P_bar
+    out = []
+    for C in C_list:
+        A = np.zeros((6 + n, 6 + n))
+        A[:3, :3] = A_e + B_e @ Kb
+        A[:3, 6:] = B_e @ (Kb @ Gam + Sig)
+        A[3:6, 3:6] = ctrl.A_r
+        A[6:, 6:] = A_o0 - L_th @ C
+        H = np.zeros((6 + n, nv + 3))
+        H[:3, v0 : v0 + 3] = Hv
+        H[3:6, nv:] = ctrl.B_r
+        H[6:, :nv] = obs.H - L_th @ obs.N
+        F = np.zeros((2, 6 + n))
+        F[:, :3] = Kb
+        F[:, 6:] = Kb @ Gam
+        out.append(theorem2_block(A, H, P_bar, ctrl.Q_bar, F, ctrl.R, ctrl.rho))
+    return out
+
+
+def operating_range_check(ctrl: TrackingController, *, headings=None, turns=None, speeds=None,
+                          model="exact") -> OperatingRangeCheck:
+    """Check (43) with the designed P_bar, K_l, L_g between and beyond the rule points.
+
+    At each true heading theta, reference turn dth_r and step length dd_r the closed loop (41) is
+    assembled from the exact linearization instead of the rule vertices: A(dd_r, dth_r),
+    B(dd_r, dth_r) of the error model, H_v(theta, dth_r), G(theta), the observer matrix with
+    B(theta) in the F -> X coupling, the controller gain sum_l beta_l(dd_r, dth_r) K_l and the
+    observer gain sum_g mu_g(theta) L_g that the controller and observer actually use there;
+    the output matrices C_j stay the (distinct) position rules. A diagnostic: the certificate
+    is proven only on the rule blocks.
+
+    Parameters
+    ----------
+    ctrl : TrackingController
+    headings : array_like, optional
+        Radians (default: 0..355 deg in steps of 5 deg).
+    turns, speeds : array_like, optional
+        Default: the design's turn and speed points.
+    model : {"exact", "fuzzy"}
+        "exact": the linearization at the point; "fuzzy": every matrix interpolated with the
+        memberships as the T-S model does (A_e, B_e, H_v over the controller rules, G, H_v,
+        B(theta) over the heading rules), which the rule blocks cover by convexity of the
+        Schur form of (43) -- a self-test of the assembly that must pass everywhere.
+
+    Returns
+    -------
+    OperatingRangeCheck
+    """
+    if model not in ("exact", "fuzzy"):
+        raise ValueError(f"model: must be 'exact' or 'fuzzy', got {model!r}")
+    headings = np.deg2rad(np.arange(0.0, 360.0, 5.0)) if headings is None else np.atleast_1d(np.asarray(headings, float))
+    turns = np.asarray(ctrl.design.turn_points if turns is None else turns, float).ravel()
+    speeds = np.asarray(ctrl.design.speed_points if speeds is None else speeds, float).ravel()
+    reps, _ = group_identical(list(ctrl.observer.C))
+    C_list = [ctrl.observer.C[r] for r in reps]
+    lam, scale, labels = [], [], []
+    for th in headings:
+        for w in turns:
+            for d in speeds:
+                ev = np.linalg.eigvalsh(np.stack(_range_blocks(ctrl, th, w, d, C_list, model)))
+                lam.extend(ev[:, -1])
+                scale.extend(np.maximum(1.0, np.abs(ev).max(axis=1)))
+                labels.extend((float(np.rad2deg(th)), float(w), float(d), int(j)) for j in reps)
+    lam, scale = np.asarray(lam), np.asarray(scale)
+    shape = (headings.size, turns.size, speeds.size, len(reps))
+    rel_all = (lam / scale).reshape(shape)
+    worst_j = rel_all.argmax(axis=-1)[..., None]
+    rel = np.take_along_axis(rel_all, worst_j, -1)[..., 0]
+    lam_w = np.take_along_axis(lam.reshape(shape), worst_j, -1)[..., 0]
+    min_eig_P = float(np.linalg.eigvalsh(ctrl.P_bar)[0])
+    rep = block_report(lam, scale, labels, min_eig_P, ctrl.design.verify_rtol,
+                       f"(43) at the {'exact linearization' if model == 'exact' else 'T-S interpolation'} "
+                       "(heading deg, turn, speed, output rule)")
+    # self-test: at the rule points with the rule gain (beta = e_k) the grid blocks are stored blocks
+    th_pts = ctrl.ts.theta_points
+    self_rel = []
+    for th in th_pts:
+        for s_, w in ctrl.rule_points:
+            ev = np.linalg.eigvalsh(np.stack(_range_blocks(ctrl, th, w, s_, C_list)))
+            self_rel.append(float(np.max(ev[:, -1] / np.maximum(1.0, np.abs(ev).max(axis=1)))))
+    return OperatingRangeCheck(headings, turns, speeds, rel, lam_w, rep, max(self_rel))
+
+
+def gain_spread(ctrl: TrackingController, beta=None) -> dict:
+    """How fuzzy the controller and the observer are: spread of the rule gains and of the memberships.
+
+    Parameters
+    ----------
+    ctrl : TrackingController
+    beta : array_like (T, K), optional
+        Controller memberships along a run (e.g. ``reference_plan(cfg, design).beta``).
+
+    Returns
+    -------
+    dict
+        ``controller_gain_spread`` = max_{k,l} ||K_k - K_l||_2 / max_k ||K_k||_2;
+        ``observer_gain_spread`` the same over the heading groups' L_g; with ``beta``:
+        ``membership_min``, ``membership_max`` (per rule), ``membership_spread`` (largest
+        max - min over rules) and ``effective_gain_spread`` = max_{t,t'} ||K(t) - K(t')|| /
+        max_k ||K_k|| with K(t) = sum_l beta_l(t) K_l.
+    """
+    def spread(G):
+        G = np.asarray(G, float)
+        ref = max(np.linalg.norm(g, 2) for g in G)
+        return max(np.linalg.norm(a - b, 2) for a in G for b in G) / ref
+
+    obs = ctrl.observer
+    groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
+    out = {"controller_gain_spread": float(spread(ctrl.K)), "observer_gain_spread": float(spread(ctrl.L[groups])),
+           "n_controller_rules": int(ctrl.K.shape[0]), "n_observer_gains": len(groups),
+           "controller_gain_norm": float(max(np.linalg.norm(k, 2) for k in ctrl.K))}
+    if beta is not None:
+        beta = np.asarray(beta, float)
+        Kt = np.einsum("tk,kmn->tmn", beta, ctrl.K)
+        diff = np.linalg.norm(Kt[:, None] - Kt[None, :], 2, axis=(-2, -1))
+        out.update({"membership_min": beta.min(axis=0), "membership_max": beta.max(axis=0),
+                    "membership_spread": float((beta.max(axis=0) - beta.min(axis=0)).max()),
+                    "effective_gain_spread": float(diff.max() / out["controller_gain_norm"])})
+    return out

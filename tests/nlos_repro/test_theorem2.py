@@ -150,3 +150,39 @@ def test_verify_theorem2_checks_dimensions(small_design):
     with pytest.raises(ValueError, match="rho"):
         verify_theorem2(loops, (small_design.P1, small_design.P2, small_design.P3), small_design.Q_bar,
                         small_design.R, -1.0)
+
+
+def _numpy_only_worst(cert, rho):
+    """Largest lambda_max / max(1, ||block||) of (43) rebuilt from the results-file certificate."""
+    P = np.array(cert["P"], dtype=float)
+    worst = -np.inf
+    for b in cert["blocks"]:
+        A, H, W = (np.array(b[k], dtype=float) for k in ("A", "H", "W"))
+        top = A.T @ P @ A - P + W
+        M = np.block([[top, A.T @ P @ H], [H.T @ P @ A, H.T @ P @ H - rho * np.eye(H.shape[1])]])
+        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
+        worst = max(worst, ev[-1] / max(1.0, np.abs(ev).max()))
+    return worst
+
+
+def test_certificate_in_the_results_file_is_checked_with_numpy_alone(small_design):
+    from repro_core.results import to_jsonable
+
+    cert = json.loads(json.dumps(to_jsonable(small_design.certificate())))  # what theorem2.json holds
+    assert set(cert) >= {"P", "rho", "blocks", "rtol"}
+    assert set(cert["blocks"][0]) >= {"pair", "A", "H", "W"}
+    n = len(cert["P"])
+    assert all(np.shape(b["A"]) == (n, n) and np.shape(b["W"]) == (n, n) and len(b["H"]) == n for b in cert["blocks"])
+    assert _numpy_only_worst(cert, cert["rho"]) <= cert["rtol"]
+    assert _numpy_only_worst(cert, 0.9 * cert["rho"]) > cert["rtol"]  # rho* is the optimum: 0.9 rho* fails
+    # the distinct blocks stand for every (k, l, i, j) combination checked by verify_design
+    labels = sorted(tuple(p) for b in cert["blocks"] for p in b["represents"])
+    assert len(labels) == len(set(labels)) == cert["n_combinations"] == small_design.verification.n_blocks
+
+
+def test_certificate_weight_includes_the_control_penalty(small_design):
+    cert = small_design.certificate()
+    b = cert["blocks"][0]
+    lp = tr.closed_loop_combinations(small_design, all_pairs=False)[0]
+    np.testing.assert_allclose(b["W"], small_design.Q_bar + lp.F.T @ small_design.R @ lp.F)
+    assert np.abs(b["W"] - small_design.Q_bar).max() > 0  # K^T R K is in W, not left out

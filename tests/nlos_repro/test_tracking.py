@@ -130,3 +130,50 @@ def test_python_control_norms_of_the_frozen_loops_stay_below_rho_star(small_desi
 
     worse = replace(small_design, K=3.0 * small_design.K)
     assert max(tr.frozen_loop_hinf_norms(worse).values()) > max(norms.values())
+
+
+def test_operating_range_check_at_the_rule_points_gives_the_stored_blocks(small_design):
+    c = small_design
+    rc = tr.operating_range_check(c, headings=c.ts.theta_points, turns=[0.0], speeds=c.design.speed_points)
+    assert rc.covered and rc.rule_points_rel <= c.design.verify_rtol
+    # the grid blocks at the rule points are the diagonal controller pairs (k, k) of the stored check
+    from nlos_repro.lmi.theorem2 import verify_theorem2
+
+    loops = [lp for lp in tr.closed_loop_combinations(c, all_pairs=False) if lp.label[0] == lp.label[1]]
+    ref = verify_theorem2(loops, (c.P1, c.P2, c.P3), c.Q_bar, c.R, c.rho)
+    assert rc.report.worst_eig == pytest.approx(ref.worst_eig, rel=1e-6, abs=1e-12)
+
+
+def test_fuzzy_interpolation_is_covered_everywhere_and_the_exact_model_is_checked_separately(small_design):
+    c = small_design
+    heads = np.deg2rad(np.arange(0.0, 360.0, 30.0))
+    fuzzy = tr.operating_range_check(c, headings=heads, turns=[0.0, 0.05], speeds=[0.4, 0.9, 1.4], model="fuzzy")
+    assert fuzzy.covered  # convexity of the Schur form of (43): the rule blocks cover the T-S model
+    far = tr.operating_range_check(c, headings=heads, turns=[0.0], speeds=[3.0])  # beyond the speed rules
+    assert not far.covered and far.rel.shape == (heads.size, 1, 1)
+    rows = far.table()
+    assert len(rows) == 1 and rows[0]["headings passing"].endswith(f"/{heads.size}")
+    with pytest.raises(ValueError, match="model"):
+        tr.operating_range_check(c, model="linear")
+
+
+def test_gain_spread_measures_the_rule_gains_and_the_memberships(small_design):
+    c = small_design
+    one = tr.gain_spread(c, np.array([[0.5, 0.5], [0.5, 0.5]]))
+    assert one["controller_gain_spread"] < 1e-3 and one["membership_spread"] == 0.0
+    K2 = np.stack([c.K[0], 0.5 * c.K[0]])
+    two = tr.gain_spread(dataclasses.replace(c, K=K2), np.array([[1.0, 0.0], [0.0, 1.0]]))
+    assert two["controller_gain_spread"] == pytest.approx(0.5)
+    assert two["effective_gain_spread"] == pytest.approx(0.5) and two["membership_spread"] == 1.0
+
+
+def test_controller_fuzzy_claim_says_when_the_controller_is_one_linear_gain():
+    from nlos_repro.claims import controller_fuzzy_claim
+
+    base = {"n_controller_rules": 2, "controller_gain_norm": 1.0, "observer_gain_spread": 0.7,
+            "membership_min": [0.56, 0.43], "membership_max": [0.57, 0.44]}
+    linear = controller_fuzzy_claim({**base, "controller_gain_spread": 2e-8, "effective_gain_spread": 1e-10})
+    row = linear.to_row()
+    assert row["verdict"] == "not reproduced" and "one linear gain" in row["reason"] and "2e-08" in row["reason"]
+    fuzzy = controller_fuzzy_claim({**base, "controller_gain_spread": 0.3, "effective_gain_spread": 0.05})
+    assert fuzzy.to_row()["verdict"] == "reproduced"
