@@ -10,6 +10,11 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
+# Report builds: JOBS notebooks at a time; unchanged notebooks come from report/.cache unless
+# FRESH=1 (`make report FRESH=1` executes every notebook again).
+JOBS ?= 2
+BUILD_FLAGS := --jobs $(JOBS)$(if $(FRESH), --fresh)
+
 .PHONY: report test quick-report bench clean venv
 
 venv: $(STAMP)
@@ -21,15 +26,15 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m pip install --quiet --no-deps -e .
 	@touch $(STAMP)
 
-## Execute every notebook fresh and build report/build/index.html
+## Execute the notebooks that changed (all with FRESH=1) and build report/build/index.html
 report: $(STAMP)
-	$(PY) report/build.py
+	$(PY) report/build.py $(BUILD_FLAGS)
 
 ## Same with small Monte Carlo counts (what the tests use)
 quick-report: $(STAMP)
-	$(PY) report/build.py --quick
+	$(PY) report/build.py --quick $(BUILD_FLAGS)
 
-## Whole test suite: unit tests and every notebook through nbmake
+## Whole test suite: unit tests, every notebook through nbmake, the report (quick, cached) in a browser
 test: $(STAMP)
 	$(PY) -m pytest
 
@@ -38,4 +43,4 @@ bench: $(STAMP)
 	@for script in benchmarks/bench_*.py; do echo "== $$script"; $(PY) $$script || exit 1; done
 
 clean:
-	rm -rf report/build report/.build-* .pytest_cache
+	rm -rf report/build report/.build-* report/.cache .pytest_cache

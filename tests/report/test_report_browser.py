@@ -1,7 +1,8 @@
 """The built report in a real browser (headless Chromium, network off).
 
-Builds a quick report into a temporary directory (and also checks ``report/build`` when a
-full build exists), opens every page with Playwright driving Debian's Chromium, and checks:
+Checks the session's quick report (fixture ``quick_report`` of ``conftest.py``, built with the
+build cache, so it re-executes only the notebooks that changed), and also ``report/build`` when
+a full build exists; opens every page with Playwright driving Debian's Chromium, and checks:
 no console error and no page error, no request leaves ``file://``, every image loads, the
 math is typeset (MathJax 3 finished, at least one formula, no MathJax error), and every
 internal link resolves to an existing page and anchor. A screenshot of the front page is
@@ -11,16 +12,13 @@ Needs ``/usr/bin/chromium`` (Debian package ``chromium``; ``.ci/run`` installs i
 Python package ``playwright`` (in environment.txt; no browser download is used).
 """
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import pytest
 
-from repro_core.paths import BUILD_ENV, QUICK_ENV, ROOT
+from repro_core.paths import ROOT
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
@@ -33,14 +31,8 @@ playwright = pytest.importorskip("playwright.sync_api", reason="Python package '
 
 
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory):
-    out = tmp_path_factory.mktemp("browser") / "build"
-    env = {**os.environ, QUICK_ENV: "1"}
-    env.pop(BUILD_ENV, None)
-    proc = subprocess.run([sys.executable, str(ROOT / "report" / "build.py"), "--quick", "--output", str(out)],
-                          capture_output=True, text=True, env=env, timeout=1800)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    found = [out]
+def builds(quick_report):
+    found = [quick_report]
     if (ROOT / "report" / "build" / "index.html").exists():
         found.append(ROOT / "report" / "build")
     return found

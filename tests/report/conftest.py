@@ -1,0 +1,42 @@
+"""The quick report of the real notebooks, built once per test session.
+
+The builder runs in quick mode with the project's build cache (``report/.cache/``, the one
+``make quick-report`` uses): a notebook runs only when its source, the package code,
+``environment.txt`` or the mode changed since it was cached, so a second test session, or one
+after ``make quick-report``, re-executes nothing. The browser test and the warm-rebuild test
+of ``test_report_build.py`` share this build instead of each building their own.
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from repro_core.cache import CACHE_DIR
+from repro_core.paths import BUILD_ENV, QUICK_ENV, ROOT
+
+BUILD = ROOT / "report" / "build.py"
+
+
+def _run_builder(*args, timeout=300):
+    """Run ``report/build.py --quick *args`` outside the test session's build directory."""
+    env = {**os.environ, QUICK_ENV: "1"}
+    env.pop(BUILD_ENV, None)
+    return subprocess.run([sys.executable, str(BUILD), "--quick", *map(str, args)],
+                          capture_output=True, text=True, env=env, timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="session")
+def run_builder():
+    """The function running the report builder in quick mode: ``run_builder(*args, timeout=300)``."""
+    return _run_builder
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory):
+    """Output directory of the session's quick report of ``notebooks/`` (cache: ``report/.cache``)."""
+    out = tmp_path_factory.mktemp("quick-report") / "build"
+    proc = _run_builder("--output", out, "--cache-dir", CACHE_DIR, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
