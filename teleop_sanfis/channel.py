@@ -51,6 +51,8 @@ Reduced plant of the study (:func:`channel_study`)
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -58,7 +60,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import dynamics
-from .config import TeleopConfig
+from .config import TeleopConfig, check_channel_timing
 
 __all__ = [
     "LAYERS",
@@ -239,6 +241,7 @@ def channel_study(cfg: TeleopConfig, rng: np.random.Generator, delays=None, laye
     """
     if not isinstance(rng, np.random.Generator):
         raise ValueError("rng must be a numpy.random.Generator")
+    check_channel_timing(cfg if delays is None else dataclasses.replace(cfg, channel_delays=tuple(delays)))
     delays = tuple(cfg.channel_delays if delays is None else delays)
     for name, values, known in (("layer", layers, LAYERS), ("kind", kinds, DELAY_KINDS), ("grip", grips, GRIPS)):
         for value in values:

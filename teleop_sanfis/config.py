@@ -38,6 +38,7 @@ __all__ = [
     "Deviation",
     "ConfigError",
     "deviations",
+    "check_channel_timing",
     "PATCH_SIDES",
 ]
 
@@ -630,13 +631,29 @@ def _channel(cfg):
         raise ConfigError("channel_delays", f"expected at least one finite delay (s), got {cfg.channel_delays!r}")
     if np.any(delays < 0) or np.any(np.diff(delays) <= 0):
         raise ConfigError("channel_delays", f"delays must be non-negative and strictly increasing, got {delays.tolist()}")
-    h = cfg.control_period
-    if np.any(np.abs(np.rint(delays / h) * h - delays) > 1e-9):
-        raise ConfigError("channel_delays", f"delays must be whole multiples of the control period {h:g} s, "
-                          f"got {delays.tolist()}")
     if delays[-1] > 0.5 * cfg.channel_study_horizon:
         raise ConfigError("channel_delays", f"largest delay {delays[-1]:g} s exceeds half the study horizon "
                           f"{cfg.channel_study_horizon:g} s")
+    if cfg.channel_release_time >= cfg.channel_study_horizon:
+        raise ConfigError("channel_release_time", f"the operator must let go before the end of the study run "
+                          f"({cfg.channel_release_time:g} s >= {cfg.channel_study_horizon:g} s)")
+
+
+def check_channel_timing(cfg) -> None:
+    """The channel study's timing against the control period (checked when the study runs, so
+    that other studies may change the control period): delays, the horizon and the variation
+    period must be whole multiples of it, and the time-varying delay must stay above it.
+
+    Raises
+    ------
+    ConfigError
+        Naming the field.
+    """
+    h = cfg.control_period
+    delays = np.asarray(cfg.channel_delays, dtype=float)
+    if np.any(np.abs(np.rint(delays / h) * h - delays) > 1e-9):
+        raise ConfigError("channel_delays", f"delays must be whole multiples of the control period {h:g} s, "
+                          f"got {delays.tolist()}")
     positive = delays[delays > 0]
     if positive.size and (1.0 - cfg.channel_delay_variation) * positive[0] < h:
         raise ConfigError("channel_delay_variation", (
@@ -647,9 +664,6 @@ def _channel(cfg):
                           f"got {cfg.channel_variation_period!r}")
     if abs(round(cfg.channel_study_horizon / h) * h - cfg.channel_study_horizon) > 1e-9:
         raise ConfigError("channel_study_horizon", "must be a whole multiple of the control period")
-    if cfg.channel_release_time >= cfg.channel_study_horizon:
-        raise ConfigError("channel_release_time", f"the operator must let go before the end of the study run "
-                          f"({cfg.channel_release_time:g} s >= {cfg.channel_study_horizon:g} s)")
 
 
 def _patches(cfg):

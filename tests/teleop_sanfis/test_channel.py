@@ -121,17 +121,13 @@ def test_the_passivity_claim_row_is_partly_reproduced_only_without_delay(study):
 
 
 @pytest.mark.parametrize("changes, field, reason", [
-    ({"channel_delays": (0.0, 0.055)}, "channel_delays", "multiples"),
     ({"channel_delays": (0.1, 0.05)}, "channel_delays", "increasing"),
     ({"channel_delays": (-0.1, 0.05)}, "channel_delays", "non-negative"),
     ({"channel_delays": ()}, "channel_delays", "at least one"),
     ({"channel_delays": (0.0, 15.0)}, "channel_delays", "half the study horizon"),
     ({"channel_delay_variation": 1.0}, "channel_delay_variation", "[0, 1)"),
-    ({"channel_delays": (0.01,)}, "channel_delay_variation", "below one control period"),
-    ({"channel_variation_period": 0.001}, "channel_variation_period", "control period"),
     ({"wave_impedance": 0.0}, "wave_impedance", "positive"),
     ({"wave_impedance": float("nan")}, "wave_impedance", "finite"),
-    ({"channel_study_horizon": 20.005}, "channel_study_horizon", "multiple"),
     ({"channel_release_time": 25.0}, "channel_release_time", "let go"),
     ({"channel_energy_tolerance": -1.0}, "channel_energy_tolerance", "non-negative"),
 ])
@@ -139,3 +135,24 @@ def test_bad_channel_config_values_raise_with_the_field_name(changes, field, rea
     with pytest.raises(ConfigError, match=field) as info:
         TeleopConfig(**changes)
     assert info.value.field == field and reason in str(info.value)
+
+
+@pytest.mark.parametrize("changes, field, reason", [
+    ({"channel_delays": (0.0, 0.055)}, "channel_delays", "multiples"),
+    ({"channel_delays": (0.01,)}, "channel_delay_variation", "below one control period"),
+    ({"channel_variation_period": 0.001}, "channel_variation_period", "control period"),
+    ({"channel_study_horizon": 20.005}, "channel_study_horizon", "multiple"),
+])
+def test_channel_timing_is_checked_against_the_control_period_when_the_study_runs(changes, field, reason):
+    from teleop_sanfis.config import check_channel_timing
+
+    cfg = TeleopConfig(**changes)  # other studies may change the control period: no error here
+    with pytest.raises(ConfigError, match=field) as info:
+        check_channel_timing(cfg)
+    assert info.value.field == field and reason in str(info.value)
+    with pytest.raises(ConfigError, match=field):
+        channel.channel_study(cfg, np.random.default_rng(0))
+
+
+def test_a_coarser_control_period_is_a_valid_configuration():
+    TeleopConfig(control_period=0.02)  # what the control-period study builds
