@@ -218,29 +218,64 @@ def theorem2_claim(rho, *, as_stated_note, range_check=None, page="03_tracking_c
                  f"as stated: no finite Step 1 solution; variant rho* = {rho:.4g}", page, cell_tag)
 
 
-def eq61_claim(ratios, *, page="03_tracking_control", cell_tag="claims"):
+def eq61_claim(ratios, *, gains=None, rho=None, page="03_tracking_control", cell_tag="claims"):
     """(61) about 0.7, over every reading of the ratio (printed, corrected, without the initial term,
-    over v_bar only); ``ratios`` is ``{reading label: MeanInterval}``, the corrected form first."""
+    over v_bar only, from zero initial state); ``ratios`` is ``{reading label: MeanInterval}``, the
+    corrected form first, the printed form second.
+
+    ``gains`` (``{label: squared gain}``) are the worst-case energy gains of the linearized closed
+    loop (:func:`nlos_repro.tracking.worst_case_gain`), what rho* bounds; they are quoted in the
+    reason beside ``rho`` (a ratio of one random run is not a worst case).
+    """
     readings = [_reading(k, v) for k, v in ratios.items()]
     verdict = judge_value(claim("eq61"), readings, rel_tol=CRITERIA["eq61_rel_tol"][0])
+    if gains:
+        if rho is None:
+            raise ValueError("rho: needed to quote the worst-case gains")
+        verdict = verdict.with_note("worst-case energy gain of the linearized loop from zero initial state (what rho* "
+                                    "bounds): " + ", ".join(f"{k} {v:.4g}" for k, v in gains.items())
+                                    + f", against rho* = {rho:.4g}")
     labels = list(ratios)
     ours = f"printed form {ratios[labels[1]].mean:.3g}, corrected {ratios[labels[0]].mean:.3g}"
     return Claim(claim("eq61"), verdict, tuple(readings), ours, page, cell_tag)
 
 
-def bias_transient_claim(bias_errors, *, page="03_tracking_control", cell_tag="bias_transient"):
+def bias_transient_claim(bias_errors, *, alternatives=None, information=None, page="03_tracking_control",
+                         cell_tag="bias_transient"):
     """Fig. 3: the bias estimates converge in a short transient.
 
-    ``bias_errors`` is ``{"f": (rms error, rms bias), "s": (...)}`` after the transient. The
-    headline reading is the worse of the two ratios; the claim holds if it is below the
-    criterion of :data:`nlos_repro.paper.CRITERIA`.
+    ``bias_errors`` is ``{"f": (rms error, rms bias), "s": (...)}`` after the transient (the
+    paper's observer). The headline reading is the worse of the two ratios; the claim holds if
+    it is below the criterion of :data:`nlos_repro.paper.CRITERIA`.
+
+    Parameters
+    ----------
+    alternatives : dict, optional
+        ``{reading label: bias_errors}`` of other estimators or noise readings (e.g. the
+        extended Kalman filter on (26) of :func:`nlos_repro.tracking.kalman_bias_estimates`):
+        extra readings, so the verdict says whether any estimator reaches the criterion.
+    information : dict, optional
+        ``{bias label: predicted std / bias RMS}`` of :func:`nlos_repro.tracking.bias_information`,
+        quoted in the reason (how observable each bias is).
     """
     threshold, words = CRITERIA["bias_transient"]
-    ratios = {k: e / b for k, (e, b) in bias_errors.items()}
-    worst = max(ratios, key=ratios.get)
-    readings = [Reading(f"worse of f and s ({worst})", ratios[worst], None, "both biases must converge")]
-    readings += [Reading(f"{k} alone", v) for k, v in ratios.items()]
+
+    def worst_of(errs):
+        r = {k: e / b for k, (e, b) in errs.items()}
+        w = max(r, key=r.get)
+        return w, r
+
+    worst, ratios = worst_of(bias_errors)
+    readings = [Reading(f"H-inf observer (32): worse of f and s ({worst})", ratios[worst], None,
+                        "both biases must converge")]
+    readings += [Reading(f"H-inf observer (32): {k} alone", v) for k, v in ratios.items()]
+    for label, errs in (alternatives or {}).items():
+        w, r = worst_of(errs)
+        readings.append(Reading(f"{label}: worse of f and s ({w})", r[w], None, ", ".join(f"{k} {v:.2f}" for k, v in r.items())))
     verdict = judge_threshold(claim("bias_transient"), readings, threshold, criterion=words)
+    if information:
+        verdict = verdict.with_note("Kalman-predicted std / bias RMS per bias (how observable it is along the run): "
+                                    + ", ".join(f"{k} {v:.2f}" for k, v in information.items()))
     ours = "RMS error / RMS bias after 50 s: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items())
     return Claim(claim("bias_transient"), verdict, tuple(readings), ours, page, cell_tag)
 

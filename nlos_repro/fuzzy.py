@@ -33,7 +33,7 @@ same sum_i alpha_i c_i, which cancels in the estimation error (18).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -47,6 +47,8 @@ __all__ = [
     "SingularOperatingPointError",
     "triangular_memberships",
     "circular_memberships",
+    "polygon_weights",
+    "sector_heading_model",
     "build_ts_model",
     "approximation_error",
     "input_matrix_error",
@@ -83,6 +85,14 @@ class TSModel:
         Local input matrices B_i = B(theta_i).
     construction : str
         How ``C_local`` was obtained.
+    heading_vertices : numpy.ndarray, shape (k, 2), optional
+        None (default): the heading rules are points on the circle with triangular memberships
+        (:func:`circular_memberships`), B_i = B(theta_i), which interpolates B(theta). Set
+        (:func:`sector_heading_model`): vertex g stands for (cos theta, sin theta) =
+        ``heading_vertices[g]``, the vertices of a polygon around the unit circle, with
+        memberships :func:`polygon_weights` that reproduce (cos theta, sin theta) exactly, so every
+        matrix affine in (cos theta, sin theta) -- B(theta) among them -- is exactly the
+        membership-weighted sum of its vertex values (sector-nonlinearity construction).
     """
 
     x_points: np.ndarray
@@ -94,6 +104,7 @@ class TSModel:
     c_offset: np.ndarray
     B_local: np.ndarray
     construction: str
+    heading_vertices: np.ndarray | None = None
 
     @property
     def n_rules(self) -> int:
@@ -118,9 +129,23 @@ class TSModel:
             raise ValueError(f"states: last axis must have length 3, got shape {states.shape}")
         mx = triangular_memberships(states[..., 0], self.x_points)
         my = triangular_memberships(states[..., 1], self.y_points)
-        mt = circular_memberships(states[..., 2], self.theta_points)
+        mt = self.heading_memberships(states[..., 2])
         prod = mx[..., :, None, None] * my[..., None, :, None] * mt[..., None, None, :]
         return prod.reshape(*states.shape[:-1], -1)
+
+    def heading_memberships(self, theta):
+        """Memberships of the heading rules at headings ``theta`` (any shape) -> shape + (k,)."""
+        theta = np.asarray(theta, dtype=float)
+        if self.heading_vertices is None:
+            return circular_memberships(theta, self.theta_points)
+        return polygon_weights(np.stack([np.cos(theta), np.sin(theta)], axis=-1), self.heading_vertices)
+
+    @property
+    def heading_cos_sin(self) -> np.ndarray:
+        """(k, 2): the (cos theta, sin theta) each heading rule stands for (vertex values)."""
+        if self.heading_vertices is None:
+            return np.stack([np.cos(self.theta_points), np.sin(self.theta_points)], axis=-1)
+        return np.asarray(self.heading_vertices, float)
 
     def output(self, states):
         """Fuzzy output sum_i alpha_i (C_i X + c_i), the model of C(X) in (10)."""
@@ -225,6 +250,93 @@ def circular_memberships(angles, points):
     out = np.empty_like(sorted_out)
     out[..., order] = sorted_out
     return out
+
+
+def polygon_weights(points, vertices, *, atol=1e-12):
+    """Non-negative weights of the vertices of a convex polygon that reproduce each point.
+
+    For a point p inside the polygon, weights w >= 0 with sum w = 1 and sum w_g v_g = p:
+    barycentric coordinates in the triangle of the fan triangulation from vertex 0 that
+    contains p (unique for a triangle; continuous in p for any polygon).
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 2)
+    vertices : array_like, shape (k, 2)
+        Vertices of a convex polygon (any order: they are sorted around their centroid), k >= 3.
+    atol : float
+        Tolerance on "inside".
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., k)
+
+    Raises
+    ------
+    ValueError
+        If a point lies outside the polygon.
+    """
+    P = np.asarray(points, dtype=float)
+    V = np.asarray(vertices, dtype=float)
+    if V.ndim != 2 or V.shape[1] != 2 or V.shape[0] < 3:
+        raise ValueError(f"vertices: expected shape (k >= 3, 2), got {V.shape}")
+    if P.shape[-1:] != (2,):
+        raise ValueError(f"points: last axis must have length 2, got shape {P.shape}")
+    k = V.shape[0]
+    cen = V.mean(axis=0)
+    order = np.argsort(np.arctan2(V[:, 1] - cen[1], V[:, 0] - cen[0]))
+    V = V[order]
+    flat = P.reshape(-1, 2)
+    best = np.full(flat.shape[0], -np.inf)
+    out = np.zeros((flat.shape[0], k))
+    for t in range(1, k - 1):
+        a, b, c = V[0], V[t], V[t + 1]
+        T = np.column_stack([b - a, c - a])
+        lam_bc = np.linalg.solve(T, (flat - a).T).T            # (N, 2)
+        lam = np.column_stack([1.0 - lam_bc.sum(axis=1), lam_bc])
+        score = lam.min(axis=1)
+        take = score > best
+        best = np.where(take, score, best)
+        rows = np.flatnonzero(take)
+        out[rows] = 0.0
+        out[rows, 0], out[rows, t], out[rows, t + 1] = lam[rows, 0], lam[rows, 1], lam[rows, 2]
+    if np.any(best < -atol):
+        raise ValueError(f"points: {int(np.sum(best < -atol))} point(s) lie outside the polygon")
+    out = np.clip(out, 0.0, None)                              # round-off below atol only
+    out /= out.sum(axis=1, keepdims=True)
+    unsorted = np.empty_like(out)
+    unsorted[:, order] = out
+    return unsorted.reshape(*P.shape[:-1], k)
+
+
+def sector_heading_model(ts: TSModel) -> TSModel:
+    """The same T-S model with the heading rules replaced by an exact sector construction.
+
+    The heading rules become the vertices of the regular polygon circumscribed about the unit
+    circle with vertex directions ``ts.theta_points`` (which must be equally spaced, at least
+    3): v_g = (cos theta_g, sin theta_g) / cos(pi / k). The memberships :func:`polygon_weights`
+    of (cos theta, sin theta) reproduce it exactly, so B(theta) = sum_g mu_g(theta) B(v_g) at
+    every heading (B_i = B(v_g) of the rule's heading vertex), and so does every other matrix
+    affine in (cos theta, sin theta). The vertices lie outside the circle (|v_g| = 1/cos(pi/k)):
+    the price of exactness is a larger hull, hence conservatism.
+
+    Raises
+    ------
+    ValueError
+        If the heading points are fewer than 3 or not equally spaced.
+    """
+    th = np.mod(np.asarray(ts.theta_points, float), 2 * np.pi)
+    k = th.size
+    if k < 3:
+        raise ValueError(f"ts.theta_points: the sector construction needs at least 3 headings, got {k}")
+    order = np.argsort(th)
+    gaps = np.diff(np.append(th[order], th[order][0] + 2 * np.pi))
+    if not np.allclose(gaps, 2 * np.pi / k, atol=1e-9):
+        raise ValueError(f"ts.theta_points: must be equally spaced for the circumscribed polygon, got gaps "
+                         f"{np.rad2deg(gaps).round(6).tolist()} deg")
+    V = np.stack([np.cos(th), np.sin(th)], axis=-1) / np.cos(np.pi / k)
+    B = np.stack([[[c, 0.0], [s_, 0.0], [0.0, 1.0]] for c, s_ in V])   # B(X) of (6) at the vertex
+    return replace(ts, B_local=B[ts.rules[:, 2].astype(int)], heading_vertices=V)
 
 
 def build_ts_model(cfg: SectionV, construction: str | None = None, *, n_grid: int = 201) -> TSModel:

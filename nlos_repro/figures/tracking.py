@@ -17,12 +17,21 @@ import numpy as np
 __all__ = ["fig3_biases", "fig4_path", "fig5_states", "fig6_controls", "fig7_comparison", "fig_operating_range"]
 
 
-def fig3_biases(run, k=0):
+def fig3_biases(run, k=0, *, extra=None):
     """Fig. 3: actuator bias f(t), sensor bias s(t) and their estimates (run ``k``).
 
     The estimates are f_hat = M_f^T F_hat and s_hat = M_s^T S_hat, read from the observer
     state at the offsets the run records (:attr:`~nlos_repro.tracking.ClosedLoopRun.f_hat`,
     :attr:`~nlos_repro.tracking.ClosedLoopRun.s_hat`).
+
+    Parameters
+    ----------
+    run : ClosedLoopRun
+    k : int
+        Which Monte Carlo run.
+    extra : dict, optional
+        ``{label: states (R, T+1, n)}`` of other estimators of [F; S; X] on the same runs
+        (e.g. :func:`nlos_repro.tracking.kalman_bias_estimates`), drawn dotted.
 
     Raises
     ------
@@ -32,16 +41,21 @@ def fig3_biases(run, k=0):
     t = run.timepts
     fh = run.f_hat[k]
     sh = run.s_hat[k]
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    panels = ((run.f, fh, "f", "actuator bias", "(a) actuator bias f(t) and estimate (channel 1: m/step, channel 2: rad/step)"),
-              (run.s, sh, "s", "sensor bias (ns)", "(b) TDOA bias s(t) and estimate"))
-    for ax, (true, est, name, ylabel, title) in zip(axes, panels):
+    extra = extra or {}
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    panels = ((run.f, fh, "f", "actuator bias", "(a) actuator bias f(t) and estimate (channel 1: m/step, channel 2: rad/step)",
+               slice(0, 2)),
+              (run.s, sh, "s", "sensor bias (ns)", "(b) TDOA bias s(t) and estimate", slice(run.n_f, run.n_f + 3)))
+    for ax, (true, est, name, ylabel, title, cols) in zip(axes, panels):
         for c in range(true.shape[1]):
             ax.plot(t, true[:, c], color=f"C{c}", label=f"${name}_{c + 1}$")
-            ax.plot(t, est[:, c], color=f"C{c}", ls="--", alpha=0.8, label=rf"$\hat {name}_{c + 1}$")
+            ax.plot(t, est[:, c], color=f"C{c}", ls="--", alpha=0.8, label=rf"$\hat {name}_{c + 1}$ (32)")
+            for label, states in extra.items():
+                ax.plot(t, np.asarray(states)[k, :, cols][:, c], color=f"C{c}", ls=":", lw=1.2,
+                        label=rf"$\hat {name}_{c + 1}$ {label}")
         ax.set_ylabel(ylabel)
         ax.set_ylim(*_robust_limits(np.concatenate([true.ravel(), est.ravel()])))
-        ax.legend(ncol=2 * true.shape[1], fontsize=8)
+        ax.legend(ncol=true.shape[1], fontsize=7)
         ax.set_title(title)
     axes[1].set_xlabel("t (s)")
     fig.tight_layout()

@@ -40,6 +40,7 @@ __all__ = [
     "design_tracking",
     "verify_design",
     "frozen_loop_hinf_norms",
+    "loop_matrices",
 ]
 
 
@@ -407,22 +408,49 @@ class OperatingRangeCheck:
                 "report": self.report.as_dict()}
 
 
-def _range_blocks(ctrl: TrackingController, theta, dth, dd, C_list, model="exact"):
-    """(43) blocks at (theta, dth_r, dd_r), one per output matrix C_j; ``model`` as in
-    :func:`operating_range_check`."""
+def loop_matrices(ctrl: TrackingController, theta, dth_r, dd_r, C, *, model="exact") -> ClosedLoop:
+    """Closed loop (41) at one operating point, with the gains the loop actually uses there.
+
+    Parameters
+    ----------
+    ctrl : TrackingController
+    theta : float
+        True heading (rad).
+    dth_r, dd_r : float
+        Reference turn (rad/step) and step length (m/step).
+    C : array_like, shape (4, n)
+        Output matrix of the observer's error dynamics (a position rule C_j, or their
+        membership-weighted sum at a position).
+    model : {"exact", "fuzzy"}
+        "exact": A(dd_r, dth_r), B(dd_r, dth_r), H_v(theta, dth_r), G(theta) and B(theta) in
+        the observer matrix at the point; "fuzzy": every matrix interpolated with the
+        memberships as the T-S model does, which the rule blocks of (43) cover by convexity.
+        Both use the controller gain sum_l beta_l(dd_r, dth_r) K_l and the observer gain
+        sum_g mu_g(theta) L_g.
+
+    Returns
+    -------
+    ClosedLoop
+        State [e; X_r; e_bar], disturbance [v_bar; r], feedback row F (u_fb = F xi).
+    """
+    if model not in ("exact", "fuzzy"):
+        raise ValueError(f"model: must be 'exact' or 'fuzzy', got {model!r}")
     obs, design = ctrl.observer, ctrl.design
     n = obs.n_states
+    C = np.asarray(C, float)
+    if C.shape != (obs.C.shape[1], n):
+        raise ValueError(f"C: expected shape {(obs.C.shape[1], n)}, got {C.shape}")
     nv = obs.H.shape[1]
     v0 = 5 if obs.smoothing else 0
-    beta = controller_memberships(design, dd, dth)
+    beta = controller_memberships(design, dd_r, dth_r)
     Kb = np.einsum("k,kmn->mn", beta, ctrl.K)
     groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
     th_pts = ctrl.ts.theta_points
     mu = circular_memberships(np.array([theta]), th_pts)[0]
     if model == "exact":
-        A_e, B_e = linear_error_model(dd, dth)
+        A_e, B_e = linear_error_model(dd_r, dth_r)
         G = coupling_matrix(theta)
-        Hv = disturbance_matrix(theta, dth)
+        Hv = disturbance_matrix(theta, dth_r)
         B_th = input_matrix(theta)
     else:  # the T-S interpolation of every matrix, which the rule blocks cover by convexity
         A_e, B_e = np.einsum("k,kij->ij", beta, ctrl.A_e), np.einsum("k,kij->ij", beta, ctrl.B_e)
@@ -438,22 +466,28 @@ def _range_blocks(ctrl: TrackingController, theta, dth, dd, C_list, model="exact
     if obs.smoothing:
         A_o0[obs.pose_slice, : obs.n_f] = B_th @ obs.H[: obs.n_f, :2].T  # B(theta) M_f^T
     L_th = np.einsum("g,gij->ij", mu, ctrl.L[groups])
+    A = np.zeros((6 + n, 6 + n))
+    A[:3, :3] = A_e + B_e @ Kb
+    A[:3, 6:] = B_e @ (Kb @ Gam + Sig)
+    A[3:6, 3:6] = ctrl.A_r
+    A[6:, 6:] = A_o0 - L_th @ C
+    H = np.zeros((6 + n, nv + 3))
+    H[:3, v0 : v0 + 3] = Hv
+    H[3:6, nv:] = ctrl.B_r
+    H[6:, :nv] = obs.H - L_th @ obs.N
+    F = np.zeros((2, 6 + n))
+    F[:, :3] = Kb
+    F[:, 6:] = Kb @ Gam
+    return ClosedLoop(A, H, F, (float(theta), float(dth_r), float(dd_r), model))
+
+
+def _range_blocks(ctrl: TrackingController, theta, dth, dd, C_list, model="exact"):
+    """(43) blocks at (theta, dth_r, dd_r), one per output matrix C_j (:func:`loop_matrices`)."""
     P_bar = ctrl.P_bar
     out = []
     for C in C_list:
-        A = np.zeros((6 + n, 6 + n))
-        A[:3, :3] = A_e + B_e @ Kb
-        A[:3, 6:] = B_e @ (Kb @ Gam + Sig)
-        A[3:6, 3:6] = ctrl.A_r
-        A[6:, 6:] = A_o0 - L_th @ C
-        H = np.zeros((6 + n, nv + 3))
-        H[:3, v0 : v0 + 3] = Hv
-        H[3:6, nv:] = ctrl.B_r
-        H[6:, :nv] = obs.H - L_th @ obs.N
-        F = np.zeros((2, 6 + n))
-        F[:, :3] = Kb
-        F[:, 6:] = Kb @ Gam
-        out.append(theorem2_block(A, H, P_bar, ctrl.Q_bar, F, ctrl.R, ctrl.rho))
+        lp = loop_matrices(ctrl, theta, dth, dd, C, model=model)
+        out.append(theorem2_block(lp.A, lp.H, P_bar, ctrl.Q_bar, lp.F, ctrl.R, ctrl.rho))
     return out
 
 

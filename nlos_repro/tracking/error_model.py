@@ -21,6 +21,10 @@ __all__ = [
     "coupling_matrix",
     "error_step_exact",
     "robot_frame_error",
+    "vertex_error_model",
+    "vertex_disturbance_matrix",
+    "vertex_coupling_matrix",
+    "vertex_input_matrix",
 ]
 
 
@@ -80,6 +84,34 @@ def coupling_matrix(theta):
     return np.array(_error_functions()["G"](float(theta)), float)
 
 
+def vertex_error_model(dd_r, c_w, s_w):
+    """A, B of the linearized error model with (cos dth_r, sin dth_r) replaced by (c_w, s_w).
+
+    A and B are affine in (c_w, s_w) for a fixed dd_r (and in dd_r for fixed (c_w, s_w)), so a
+    convex combination of vertices (c_w, s_w) that reproduces (cos dth_r, sin dth_r) reproduces
+    A(dd_r, dth_r), B(dd_r, dth_r) exactly -- the sector-nonlinearity construction of the T-S
+    model. ``vertex_error_model(d, cos w, sin w) == linear_error_model(d, w)``.
+    """
+    f = _vertex_functions()
+    return np.array(f["A"](float(dd_r), float(c_w), float(s_w)), float), np.array(f["B"](float(dd_r), float(c_w), float(s_w)), float)
+
+
+def vertex_disturbance_matrix(c_h, s_h, c_w, s_w):
+    """H_v with (cos theta, sin theta) -> (c_h, s_h) and (cos dth_r, sin dth_r) -> (c_w, s_w)
+    (bilinear in the two pairs)."""
+    return np.array(_vertex_functions()["H_v"](float(c_h), float(s_h), float(c_w), float(s_w)), float)
+
+
+def vertex_coupling_matrix(c_h, s_h):
+    """G with (cos theta, sin theta) -> (c_h, s_h) (affine)."""
+    return np.array(_vertex_functions()["G"](float(c_h), float(s_h)), float)
+
+
+def vertex_input_matrix(c_h, s_h):
+    """B(X) of (6) with (cos theta, sin theta) -> (c_h, s_h): [[c_h, 0], [s_h, 0], [0, 1]]."""
+    return np.array([[float(c_h), 0.0], [float(s_h), 0.0], [0.0, 1.0]])
+
+
 def error_step_exact(e, dd_r, dth_r, du, f, v, theta):
     """Exact e(t+1) of :func:`error_model_expr` (vectorized over leading axes)."""
     fn = _error_functions()["next"]
@@ -100,6 +132,30 @@ def robot_frame_error(poses, p_r, theta_r):
 
 
 # ----------------------------------------------------------------------------- private
+
+
+@lru_cache(maxsize=1)
+def _vertex_functions():
+    """A, B, H_v, G with the cosines and sines of theta and dth_r as free symbols."""
+    ex = error_model_expr()
+    s = ex["symbols"]
+    th, w = s["theta"], s["dth_r"]
+    ch, sh, cw, sw = sp.symbols("c_h s_h c_w s_w", real=True)
+    sub = {sp.cos(th): ch, sp.sin(th): sh, sp.cos(w): cw, sp.sin(w): sw}
+
+    def vertex(M):
+        out = sp.expand(sp.expand_trig(M)).subs(sub)
+        left = out.free_symbols & {th, w}
+        if left:  # pragma: no cover - a guard on the derivation, not reachable with the model above
+            raise RuntimeError(f"vertex form still depends on {left}")
+        return out
+
+    return {
+        "A": sp.lambdify([s["dd_r"], cw, sw], vertex(ex["A"]).tolist(), modules="numpy"),
+        "B": sp.lambdify([s["dd_r"], cw, sw], vertex(ex["B"]).tolist(), modules="numpy"),
+        "H_v": sp.lambdify([ch, sh, cw, sw], vertex(ex["H_v"]).tolist(), modules="numpy"),
+        "G": sp.lambdify([ch, sh], vertex(ex["G"]).tolist(), modules="numpy"),
+    }
 
 
 @lru_cache(maxsize=1)

@@ -61,6 +61,10 @@ class TrackingDesign:
         Largest |Delta theta| command (rad per step) sent to the plant (saturation).
     max_speed_step : float
         Largest |Delta d| command (m per step).
+    bias_ekf_drive_scale : float
+        Beyond the paper: factor on the smoothing models' drive (the RMS of the extrapolation
+        errors f~, s~) in the extended Kalman filter on (26) that serves as the reference
+        estimator of the biases (:func:`nlos_repro.tracking.kalman_bias_estimates`).
     """
 
     speed_points: tuple = (0.4, 1.4)
@@ -76,6 +80,7 @@ class TrackingDesign:
     verify_rtol: float = DEFAULT_RTOL
     max_heading_step: float = math.pi / 4
     max_speed_step: float = 5.0
+    bias_ekf_drive_scale: float = 3.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -111,7 +116,7 @@ class TrackingDesign:
             raise TrackingDesignError("cancel_actuator_bias", f"must be a bool, got {self.cancel_actuator_bias!r}")
         if not (0 < self.verify_rtol < 1e-3):
             raise TrackingDesignError("verify_rtol", f"must lie in (0, 1e-3), got {self.verify_rtol!r}")
-        for name in ("max_heading_step", "max_speed_step"):
+        for name in ("max_heading_step", "max_speed_step", "bias_ekf_drive_scale"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise TrackingDesignError(name, f"must be positive, got {v!r}")
@@ -172,6 +177,12 @@ class TrackingDesign:
                       "(counted in the simulation output)."),
             Deviation("verify_rtol", "(43)", "LMI toolbox feasibility", f"lambda_max <= {self.verify_rtol:g} max(1, ||block||)",
                       "Same relative tolerance as the Theorem 1 check (nlos_repro.lmi.verify)."),
+            Deviation("bias_ekf_drive_scale", "Fig. 3", "no reference estimator",
+                      f"EKF on (26) with the f~, s~ drive x{self.bias_ekf_drive_scale:g} the RMS of the extrapolation errors",
+                      "Beyond the paper, to separate the observer's failure from the information's. The "
+                      "extrapolation errors of episode biases are concentrated at the episode edges, so the "
+                      "drive at their RMS is too small for the filter to follow an onset; the notebook "
+                      "shows the factors 1, 3 and 10."),
         ]
 
     def to_dict(self) -> dict:
