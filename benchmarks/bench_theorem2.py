@@ -1,16 +1,17 @@
-"""Benchmark of the Theorem 2 two-step design: naive vs fast formulation, side by side.
+"""Benchmark of the Theorem 2 two-step design: naive vs fast formulations, side by side, in one run.
 
-naive : Step 2 with one observer gain per rule (27) and one LMI per (controller pair, observer
-        rule pair (i, j)) -- the literal enumeration of (43);
-fast  : gains shared per heading rule and the observer pairs reduced to the distinct
-        (heading of i, output matrix of j) blocks (what ``design_tracking`` does).
+naive        : Step 2 with one observer gain per rule (27) and one LMI per (controller pair, observer
+               rule pair (i, j)) -- the literal enumeration of (43);
+fast         : gains shared per heading rule and the observer pairs reduced to the distinct
+               (heading of i, output matrix of j) blocks (what ``design_tracking`` does);
+common gain  : fast, with one controller gain for every rule (exact for Step 1; half the blocks);
+sector       : the exact sector construction (3 heading x 6 controller vertices, common gain), whose
+               certificate covers the operating range.
 
-Both are checked on (43) for every combination afterwards. By default the naive variant runs
-only on the design without smoothing models (3-state observer); ``--full`` also runs it on the
-23-state observer (expect many minutes).
-
-Last line: the wall time of the vectorized closed-loop simulation (100 runs of the design without
-smoothing models), against the budget of 5 s it was written for.
+Every design is checked on (43) for every combination. By default the naive variant runs only on
+the design without smoothing models (3-state observer); ``--full`` also runs it on the 23-state
+observer (expect many minutes). The last lines time the vectorized closed-loop simulation, 100 runs
+of the main design with and without smoothing models.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py [--full]
 """
@@ -27,10 +28,6 @@ from nlos_repro import tracking as tr
 from nlos_repro.config import SectionV
 from nlos_repro.fuzzy import build_ts_model
 from nlos_repro.lmi.theorem2 import design_step2
-
-#: Wall-time budget of 100 closed-loop runs (seconds).
-SIM_BUDGET_S = 5.0
-
 
 def naive_step2(cfg, design, smoothing):
     """Step 2 with per-rule gains and every observer pair (no sharing, no deduplication)."""
@@ -77,26 +74,32 @@ def main():
     ap.add_argument("--full", action="store_true", help="also run the naive design with the 23-state observer")
     args = ap.parse_args()
     cfg = SectionV()
-    design = tr.TrackingDesign()
+    variants = (("fast", tr.TrackingDesign()), ("fast, common gain", tr.TrackingDesign(common_gain=True)),
+                ("sector (common gain)", tr.TrackingDesign(construction="sector")))
+    head = ("system", "formulation", "wall s", "x naive", "rho*", "LMI blocks", "(43) ok")
     rows = []
     for smoothing in (False, True):
         label = "with smoothing (23-state observer)" if smoothing else "without smoothing (3-state observer)"
-        tf, rf, nf, vf = fast(cfg, design, smoothing)
+        t_naive = None
         if smoothing and not args.full:
-            rows.append((label, "skipped (--full)", "", "", "", f"{tf:.1f}", f"{rf:.6g}", str(nf), vf.passed))
-            continue
-        tn, rn, nn, vn = naive_step2(cfg, design, smoothing)
-        rows.append((label, f"{tn:.1f}", f"{rn:.6g}", str(nn), vn.passed, f"{tf:.1f}", f"{rf:.6g}", str(nf), vf.passed))
-    c = tr.design_tracking(cfg, design, smoothing=False)
-    t0 = time.perf_counter()
-    tr.simulate_closed_loop(cfg, c, 100, np.random.default_rng(0))
-    t_sim = time.perf_counter() - t0
-    head = ("system", "naive s", "naive rho", "naive LMIs", "naive (43) ok", "fast s", "fast rho", "fast LMIs", "fast (43) ok")
+            rows.append((label, "naive", "skipped (--full)", "", "", "", ""))
+        else:
+            t_naive, rn, nn, vn = naive_step2(cfg, tr.TrackingDesign(), smoothing)
+            rows.append((label, "naive", f"{t_naive:.1f}", "1", f"{rn:.6g}", str(nn), vn.passed))
+        for name, design in variants:
+            tf, rf, nf, vf = fast(cfg, design, smoothing)
+            ratio = f"{t_naive / tf:.1f}" if t_naive else ""
+            rows.append((label, name, f"{tf:.1f}", ratio, f"{rf:.6g}", str(nf), vf.passed))
     w = [max(len(str(r[k])) for r in [head, *rows]) for k in range(len(head))]
     for r in [head, *rows]:
         print("  ".join(str(x).ljust(w[k]) for k, x in enumerate(r)))
-    print(f"closed-loop simulation, 100 runs x {cfg.horizon} steps (vectorized, without smoothing models): "
-          f"{t_sim:.2f} s = {t_sim / SIM_BUDGET_S:.2f} x the {SIM_BUDGET_S:g} s budget")
+    for smoothing in (False, True):
+        c = tr.design_tracking(cfg, tr.TrackingDesign(common_gain=True), smoothing=smoothing)
+        t0 = time.perf_counter()
+        tr.simulate_closed_loop(cfg, c, 100, np.random.default_rng(0))
+        t_sim = time.perf_counter() - t0
+        print(f"closed-loop simulation, 100 runs x {cfg.horizon} steps ({'with' if smoothing else 'without'} smoothing "
+              f"models): {t_sim:.2f} s")
 
 
 if __name__ == "__main__":

@@ -197,24 +197,38 @@ def theorem1_claim(as_stated, rho, *, blocking_mode="", variant_label="coefficie
                  f"as stated: infeasible; scaled 0.95: rho* = {rho:.4g}", page, cell_tag)
 
 
-def theorem2_claim(rho, *, as_stated_note, range_check=None, page="03_tracking_control", cell_tag="claims"):
+def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, page="03_tracking_control", cell_tag="claims"):
     """Theorem 2's rho* = 0.8: no finite Step 1 solution as printed; our well-posed variant's rho*.
 
     ``range_check`` (:func:`nlos_repro.tracking.operating_range_check` with the exact
     linearisation) adds whether the variant's certificate covers the operating range.
+    ``sector`` is ``(rho, range_check, smoothing)`` of the design with the exact sector
+    construction (``TrackingDesign(construction="sector")``): a second reading, whose certificate
+    covers the range by construction; ``smoothing`` says whether it was designed on (26) (the
+    quick build designs it without the smoothing models).
     """
-    variant = Reading("robot-frame tracking error variant (notebook 3)", rho, None, "(43) verified on every block")
+    variant = Reading("robot-frame tracking error variant, interpolated rules (notebook 3)", rho, None,
+                      "(43) verified on every rule block")
+    readings = [Reading("as printed", None, None, as_stated_note), variant]
     verdict = not_reproducible_as_stated(
         "for a fixed heading the lateral direction and the bias states are uncontrollable, so (46) with Q1 > 0 fails",
         evidence=as_stated_note, variant=variant)
     if range_check is not None:
         r = range_check.report
         verdict = verdict.with_note(
-            f"the variant's certificate {'covers' if range_check.covered else 'does not cover'} the operating range: "
-            f"with the exact linearization (43) is violated by up to {r.worst_rel:.2g} (relative; tolerance {r.rtol:g}) "
-            f"at {r.worst_label} (heading deg, turn, speed, rule)" if not range_check.covered else
-            f"the variant's certificate holds on the whole grid of headings and turns (worst {r.worst_rel:.2g})")
-    return Claim(claim("theorem2_rho"), verdict, (Reading("as printed", None, None, as_stated_note), variant),
+            f"the interpolated design's certificate {'covers' if range_check.covered else 'does not cover'} the operating "
+            f"range: with the exact linearization (43) is violated by up to {r.worst_rel:.2g} (relative; tolerance "
+            f"{r.rtol:g}) at {r.worst_label} (heading deg, turn, speed, rule)" if not range_check.covered else
+            f"the interpolated design's certificate holds on the whole grid of headings and turns (worst {r.worst_rel:.2g})")
+    if sector is not None:
+        s_rho, s_rc, smoothing = sector
+        what = "on (26)" if smoothing else "without the smoothing models (quick build)"
+        readings.append(Reading(f"variant with the exact sector construction, {what}", s_rho, None,
+                                "(43) on every vertex block covers every heading, turn in range and speed in range"))
+        verdict = verdict.with_note(
+            f"with the exact sector construction ({what}) rho* = {s_rho:.4g} and the grid check "
+            + ("passes" if s_rc.covered else "FAILS") + f" (worst relative {s_rc.report.worst_rel:.2g})")
+    return Claim(claim("theorem2_rho"), verdict, tuple(readings),
                  f"as stated: no finite Step 1 solution; variant rho* = {rho:.4g}", page, cell_tag)
 
 

@@ -252,7 +252,7 @@ def circular_memberships(angles, points):
     return out
 
 
-def polygon_weights(points, vertices, *, atol=1e-12):
+def polygon_weights(points, vertices, *, atol=1e-12, outside="raise"):
     """Non-negative weights of the vertices of a convex polygon that reproduce each point.
 
     For a point p inside the polygon, weights w >= 0 with sum w = 1 and sum w_g v_g = p:
@@ -266,6 +266,10 @@ def polygon_weights(points, vertices, *, atol=1e-12):
         Vertices of a convex polygon (any order: they are sorted around their centroid), k >= 3.
     atol : float
         Tolerance on "inside".
+    outside : {"raise", "shoulder"}
+        A point outside the polygon raises, or ("shoulder") gets the weights of the best fan
+        triangle with the negative ones set to zero and the rest renormalised -- a shoulder, as
+        triangular memberships have beyond their last point; it no longer reproduces the point.
 
     Returns
     -------
@@ -274,7 +278,7 @@ def polygon_weights(points, vertices, *, atol=1e-12):
     Raises
     ------
     ValueError
-        If a point lies outside the polygon.
+        If a point lies outside the polygon and ``outside="raise"``.
     """
     P = np.asarray(points, dtype=float)
     V = np.asarray(vertices, dtype=float)
@@ -300,7 +304,9 @@ def polygon_weights(points, vertices, *, atol=1e-12):
         rows = np.flatnonzero(take)
         out[rows] = 0.0
         out[rows, 0], out[rows, t], out[rows, t + 1] = lam[rows, 0], lam[rows, 1], lam[rows, 2]
-    if np.any(best < -atol):
+    if outside not in ("raise", "shoulder"):
+        raise ValueError(f"outside: must be 'raise' or 'shoulder', got {outside!r}")
+    if outside == "raise" and np.any(best < -atol):
         raise ValueError(f"points: {int(np.sum(best < -atol))} point(s) lie outside the polygon")
     out = np.clip(out, 0.0, None)                              # round-off below atol only
     out /= out.sum(axis=1, keepdims=True)

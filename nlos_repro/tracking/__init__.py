@@ -38,7 +38,12 @@ with A_r = 0.3 I, B_r = I - A_r, the closed loop (41) and the two-step LMI desig
 * The closed loop for (43) is ``xi = [e; X_r; e_bar]``: e couples to the observer error
   through ``e_hat - e = G(theta) e_bar_X`` (G = diag(R(theta)^T, 1), the linearization of
   the error map) and ``f - f_hat``. G(theta) and the rotation in H_v are interpolated
-  over the observer's heading rules like B(theta) in (9).
+  over the observer's heading rules like B(theta) in (9) (``construction="interpolation"``),
+  which leaves the headings between the rules outside the certificate; with
+  ``construction="sector"`` the rules are the vertices of polygons around the unit circle
+  (headings) and around the arc of turns, with memberships that reproduce (cos, sin) exactly,
+  so (43) on the vertex blocks covers every heading, turn and speed in range
+  (:func:`nlos_repro.fuzzy.sector_heading_model`, :func:`controller_vertices`).
 
 Every choice is a field of :class:`TrackingDesign` with the paper's value and the reason
 (:meth:`TrackingDesign.deviations`).

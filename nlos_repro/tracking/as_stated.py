@@ -1,13 +1,33 @@
-"""Step 1 of Theorem 2 exactly as printed, run as a diagnostic: (46), (49) on (26).
+"""Theorem 2 exactly as printed, run as a diagnostic: Step 1 (46), (49) on (26), Step 2 (53)-(55).
 
 For a fixed heading theta_i the lateral direction of the pose block of (26) and the bias
 states F, S (eigenvalue 1 when sum b_i = 1) cannot be moved by u, so (46) with Q_1 > 0 has
 no solution with finite P_1. :func:`as_stated_step1` solves (49) as printed and reports
 the solver's outcome and the uncontrollable modes (PBH test, :func:`uncontrollable_modes`).
+
+Settling the printed problems (:func:`as_stated_table`, :func:`as_stated_step2_table`)
+--------------------------------------------------------------------------------------
+Each problem is posed once with numpy (:mod:`nlos_repro.lmi.certificates`: (49) with
+``W1 >= floor I``; (53)-(55) exactly as :func:`nlos_repro.lmi.theorem2.design_step2` poses
+them for the variant's Step 1) and then:
+
+* solved as a feasibility problem by each of two solvers, one call per solver, no fallback,
+  every status exactly as cvxpy reports it, every returned point checked block by block
+  (``lambda_max + margin <= rtol * max(1, ||block||)``);
+* given an infeasibility certificate from a structural argument (the PBH left eigenvector of
+  the uncontrollable unit mode for (49); the (almost) unobservable mode of modulus >= 1/sqrt(2)
+  for (53)+(55), which the factor 2 of (50) cannot accommodate) and from a solver (the
+  multipliers of the least-violation problem), each checked with numpy by
+  :func:`nlos_repro.lmi.certificates.check_certificate`;
+* judged by words generated from those numbers (column ``"outcome"``): a problem is called
+  infeasible when a checked certificate has ``c > 0`` and radius ``c / ||r|| >= radius_min``
+  (default :data:`RADIUS_MIN`), feasible when a solver point passes the check and no
+  certificate does.
 """
 
 from __future__ import annotations
 
+import inspect
 import time
 
 import numpy as np
@@ -17,9 +37,17 @@ from repro_core import linsys
 from ..augmented import tracking_system
 from ..config import SectionV
 from ..fuzzy import build_ts_model
-from ..lmi.theorem2 import design_step1
+from ..lmi import certificates as cert
+from ..lmi.theorem2 import design_step1, design_step2, matrix_conditioning, verify_step1
+from ..lmi.verify import DEFAULT_RTOL
 
-__all__ = ["uncontrollable_modes", "as_stated_step1", "as_stated_table"]
+__all__ = ["RADIUS_MIN", "uncontrollable_modes", "as_stated_step1", "as_stated_table", "paper_step2_system",
+           "as_stated_step2_table"]
+
+#: A certificate settles infeasibility if no solution exists within this radius (2-norm of the
+#: stacked unknowns): a point beyond it has entries ~1e6 times the data's scale, far outside
+#: what the solvers return here.
+RADIUS_MIN = 1e6
 
 
 def uncontrollable_modes(A, B, *, rtol=1e-9):
@@ -87,34 +115,293 @@ def as_stated_step1(cfg: SectionV, *, rules="all", q1=None, r=None, w_floor=0.0,
     return {"step1": res, "uncontrollable": modes, "n_states": n, "Q1": Q1, "R": R}
 
 
-def as_stated_table(cases):
-    """Step 1 (49) as printed for several cases, one row each (the notebook's table).
+def _step1_matrices(cfg, rules):
+    ts = build_ts_model(cfg)
+    sysm = tracking_system(cfg, ts)
+    if rules == "one":
+        return [sysm.A_bar[0]], [sysm.B_bar[0]], sysm.n_states
+    if rules == "all":
+        idx = [int(np.flatnonzero(ts.rules[:, 2] == g)[0]) for g in range(ts.theta_points.size)]
+        return [sysm.A_bar[i] for i in idx], [sysm.B_bar[i] for i in idx], sysm.n_states
+    raise ValueError(f"rules: must be 'one' or 'all', got {rules!r}")
+
+
+def _status(run) -> str:
+    """A solver's status exactly as cvxpy reported it (an exception as its class and message)."""
+    if run.status == "error" and run.error:
+        return f"error ({run.error[:120]})"
+    return run.status
+
+
+def _point_text(run) -> str:
+    if run.report is None:
+        return f"{run.solver}: no point"
+    rep = run.report
+    return (f"{run.solver}: worst lambda_max + margin = {rep.worst_eig:.3g} at {rep.worst_label} "
+            f"({'<=' if rep.worst_rel <= rep.rtol else '>'} threshold {rep.threshold:.2g}: "
+            f"{'passes' if rep.passed else 'fails'})")
+
+
+def _cert_text(chk) -> str:
+    if chk is None:
+        return "none"
+    rad = "inf" if not np.isfinite(chk.radius) else f"{chk.radius:.3g}"
+    txt = (f"{chk.kind}: c = {chk.value:.3g} (> rounding bound {chk.value_bound:.1g}: "
+           f"{'yes' if chk.value > chk.value_bound else 'no'}), ||r|| = {chk.residual:.2g}, radius {rad}, "
+           f"certified violation {chk.violation:.3g}, {chk.n_blocks} blocks")
+    if chk.kind == "no margin":
+        txt += f"; no solution with margin mu and ||x|| < mu * {chk.margin_radius:.3g}"
+    return txt
+
+
+def _judge(runs, certs, radius_min, *, boundary=None):
+    """The outcome words from the numbers (see the module docstring), and the certificate they cite."""
+    good = [c for c in certs if c is not None and c.kind == "infeasible" and c.value > c.value_bound]
+    settled = [c for c in good if c.radius >= radius_min]
+    passing = [r for r in runs if r.report is not None and r.report.passed]
+    failing = [r for r in runs if r.report is not None and not r.report.passed]
+    if settled:
+        best = max(settled, key=lambda c: c.radius)
+        txt = (f"infeasible: a checked certificate ({best.source}) shows that every point within radius "
+               f"{best.radius:.2g} violates a block by >= {best.violation:.2g}")
+        if passing:
+            txt += ("; " + ", ".join(f"{r.solver} said {r.status} and its point passes the check (worst "
+                                     f"{r.report.worst_eig:.2g} <= threshold {r.report.threshold:.2g})"
+                                     for r in passing)
+                    + ": the certified violation is below that tolerance, so the point is not a solution")
+        if failing:
+            txt += "; " + ", ".join(f"{r.solver} said {r.status} but its point fails the check (worst "
+                                    f"{r.report.worst_eig:.2g} > threshold {r.report.threshold:.2g})" for r in failing)
+        return txt, best
+    if boundary is not None:
+        return boundary, None
+    if good:
+        best = max(good, key=lambda c: c.radius)
+        return (f"no solution within radius {best.radius:.2g} (certificate {best.source}); beyond it not settled"
+                + ("; a solver point passes the check" if passing else "")), best
+    if passing:
+        return ("feasible: the point of " + ", ".join(r.solver for r in passing)
+                + " passes the check of every block"), None
+    return "not settled: no solver point passes the check and no certificate passes", None
+
+
+def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
+                    rtol=DEFAULT_RTOL):
+    """Step 1 (49) as printed for several cases, settled with two solvers and a checked certificate.
 
     Parameters
     ----------
     cases : sequence of (str, SectionV, str, float)
         ``(coefficients label, configuration, rules ("one" or "all"), lower bound on W1)``.
+    solvers : sequence of str
+        Each solves the feasibility problem (49), ``W1 >= floor I``, once (no fallback).
+    certificate_solver : str or None
+        Solver whose multipliers of the least-violation problem (rule 0 and the floor; a
+        certificate for one rule settles all rules) are checked as a second certificate;
+        None skips it (used for floors > 0 only: with floor 0, W1 = 0 solves (49)).
+    radius_min : float
+        Radius a certificate needs to settle infeasibility.
+    rtol : float
+        Tolerance of the point checks.
 
     Returns
     -------
     list of dict
-        Per case: the solver attempts and accepted status, min eig and condition number of W1,
-        the outcome of the independent check of (46), the uncontrollable modes with |z| >= 1,
-        and the wall-clock time (``"time s"``; shown, never stored).
+        Per case: the status of each solver (``"status <SOLVER>"``), the check of each
+        solver's point on (49) as posed, min eig and condition number of W1 and the check of
+        (46) with P1 = W1^-1, K = Y P1 (for the first solver that returned a point; ``"point
+        from"``), the uncontrollable modes with |z| >= 1, the PBH certificate and the solver's
+        certificate with their checks, the certified violation, the outcome in words
+        generated from these numbers, and the wall-clock time (``"time s"``; shown, never
+        stored).
     """
+    if not solvers:
+        raise ValueError("solvers: need at least one solver")
     rows = []
     for name, cfg, rules, floor in cases:
         t0 = time.perf_counter()
-        out = as_stated_step1(cfg, rules=rules, w_floor=floor)
-        s1 = out["step1"]
-        check = ("passed" if s1.ok else "FAILED") + (f", worst lambda_max = {s1.verification.worst_eig:.3g}"
-                                                     if s1.verification else ", W1 singular: no P1")
-        rows.append({
-            "coefficients": name, "rules": rules, "W1 floor": floor,
-            "attempts": "; ".join(f"{a.solver}: {a.status}" for a in s1.attempts),
-            "accepted status": s1.status, "min eig W1": s1.min_eig_W1, "cond W1": s1.cond_W1, "(46) check": check,
-            "uncontrollable |z|>=1 (z, dim)": "; ".join(f"{m.eigenvalue.real:.4g} (dim {m.deficiency})"
-                                                        for m in out["uncontrollable"][0]),
+        A_list, B_list, n = _step1_matrices(cfg, rules)
+        Q1 = cfg.q1 * np.eye(n)
+        R = cfg.r * np.eye(2)
+        system = cert.step1_system(A_list, B_list, Q1, R, w_floor=floor)
+        runs = [cert.solve_feasibility(system, s, rtol=rtol) for s in solvers]
+        first = next((r for r in runs if r.x is not None), None)
+        min_eig = cond = float("nan")
+        check46 = "no solver point"
+        if first is not None:
+            v = system.layout.unpack(first.x[None])
+            W1, Y = v["W1"][0], v["Y"][0]
+            min_eig, cond = float(np.linalg.eigvalsh(W1)[0]), matrix_conditioning(W1)
+            if min_eig > 0 and np.isfinite(cond):
+                P1 = np.linalg.inv(W1)
+                P1 = 0.5 * (P1 + P1.T)
+                rep = verify_step1(A_list, B_list, [Y @ P1], P1, Q1, R, [(i, 0) for i in range(len(A_list))],
+                                   rtol=rtol)
+                check46 = ("passed" if rep.passed else "FAILED") + f", worst lambda_max = {rep.worst_eig:.3g}"
+            else:
+                check46 = "FAILED, W1 singular: no P1"
+        Z, info = cert.step1_pbh_certificate(system, A_list, B_list, Q1, w_floor=floor)
+        pbh = None if Z is None else cert.check_certificate(system, Z, source="PBH left eigenvector")
+        farkas = None
+        if certificate_solver is not None and floor > 0:
+            sub = system.subset([0, 1])
+            fr = cert.farkas_certificate(sub, certificate_solver)
+            farkas = (fr, fr.check)
+        boundary = None
+        if floor == 0:
+            zero = cert.verify_point(system, np.zeros(system.n_vars), rtol=rtol)
+            if zero.passed and pbh is not None and pbh.kind == "no margin":
+                pts = ("no solver returned a point" if first is None else
+                       f"the point of {first.solver} has min eig W1 = {min_eig:.3g} and (46) {check46}")
+                boundary = (f"feasible only on the boundary: W1 = 0, Y = 0 satisfies (49) with W1 >= 0 (checked: "
+                            f"worst lambda_max {zero.worst_eig:.2g}), which gives no P1; no solution with a margin "
+                            f"(PBH certificate: c = 0 up to rounding ({pbh.value:.1g}), ||r|| = {pbh.residual:.1g}); "
+                            + pts)
+        row = {"coefficients": name, "rules": rules, "W1 floor": floor}
+        for r in runs:
+            row[f"status {r.solver}"] = _status(r)
+        row.update({
+            "points on (49) as posed": "; ".join(_point_text(r) for r in runs),
+            "point from": first.solver if first is not None else "none",
+            "min eig W1": min_eig, "cond W1": cond, "(46) check": check46,
+            "uncontrollable |z|>=1 (z, dim)": "; ".join(
+                f"{m.eigenvalue.real:.4g} (dim {m.deficiency})" for m in uncontrollable_modes(A_list[0], B_list[0])
+                if m.modulus >= 1 - 1e-9),
+            "PBH certificate": (f"||w^T [A - I, B]|| / ||[A, B]|| = {info['pbh_residual_rel']:.1g}; "
+                                + _cert_text(pbh)),
+            "solver certificate": ("not run" if farkas is None else
+                                   f"{farkas[0].solver} ({farkas[0].status}, least violation t* = "
+                                   f"{farkas[0].t if farkas[0].t is not None else float('nan'):.3g}): "
+                                   + _cert_text(farkas[1])),
+        })
+        words, best = _judge(runs, [pbh, None if farkas is None else farkas[1]], radius_min, boundary=boundary)
+        row.update({
+            "certified violation": float("nan") if best is None else best.violation,
+            "certificate radius": float("nan") if best is None else best.radius,
+            "outcome": words,
             "time s": time.perf_counter() - t0,
         })
+        rows.append(row)
+    return rows
+
+
+class _Captured(Exception):
+    """Carries the arguments of the intercepted design_step2 call."""
+
+
+def paper_step2_system(cfg: SectionV, design=None, *, smoothing=True):
+    """The paper's Step 2 (53)-(55) exactly as the variant's two-step design poses it.
+
+    :func:`nlos_repro.tracking.design.design_tracking` is run with ``step2_method="paper"`` up
+    to its call of :func:`nlos_repro.lmi.theorem2.design_step2` (Step 1 solved, P1 and K
+    fixed), whose arguments are intercepted, so the problem is the one the design solves.
+
+    Parameters
+    ----------
+    cfg : SectionV
+    design : TrackingDesign, optional
+        Its ``step2_method`` is replaced by ``"paper"``.
+    smoothing : bool
+
+    Returns
+    -------
+    dict
+        ``system`` (:class:`nlos_repro.lmi.certificates.AffineLMI`), ``ctrl``, ``obs`` (the
+        combinations) and ``P1``.
+    """
+    import dataclasses
+
+    from . import design as design_mod
+
+    d = design_mod.TrackingDesign() if design is None else design
+    d = dataclasses.replace(d, step2_method="paper")
+
+    def intercept(*args, **kwargs):
+        raise _Captured(args, kwargs)
+
+    saved = design_mod.design_step2
+    design_mod.design_step2 = intercept
+    try:
+        design_mod.design_tracking(cfg, d, smoothing=smoothing, verify=False)
+    except _Captured as exc:
+        args, kwargs = exc.args
+    else:  # pragma: no cover - the design always reaches Step 2
+        raise RuntimeError("design_tracking did not call design_step2")
+    finally:
+        design_mod.design_step2 = saved
+    ctrl, obs, P1, Q1, Q2, R, A_r, B_r = args
+    defaults = inspect.signature(design_step2).parameters
+    opts = {k: kwargs.get(k, defaults[k].default) for k in ("n_obs_gains", "p3_floor", "margin")}
+    system = cert.step2_paper_system(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, **opts)
+    return {"system": system, "ctrl": ctrl, "obs": obs, "P1": P1, **opts}
+
+
+def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
+                          rtol=DEFAULT_RTOL):
+    """The paper's Step 2 (53)-(55) for several cases, settled with two solvers and checked certificates.
+
+    Parameters
+    ----------
+    cases : sequence of (str, SectionV) or (str, SectionV, TrackingDesign)
+    solvers : sequence of str
+        Each solves the feasibility problem once (no fallback). CLARABEL is not among the
+        defaults: on this problem (1621 unknowns, 45 blocks up to 46 x 46) it exceeded 5 GB of
+        memory within 20 s and was stopped (measured on the reproduction machine).
+    certificate_solver : str or None
+        Its multipliers of the least-violation problem on the blocks of one observer gain
+        group (the group of the PBH mode; all blocks if that fails) are checked as a certificate.
+    radius_min, rtol : float
+
+    Returns
+    -------
+    list of dict
+        Per case: unknowns and blocks, each solver's status and point check, the PBH mode
+        used, both certificates with their checks, the certified violation, the outcome in
+        words generated from the numbers, and ``"time s"`` (shown, never stored).
+    """
+    if not solvers:
+        raise ValueError("solvers: need at least one solver")
+    rows = []
+    for case in cases:
+        name, cfg = case[0], case[1]
+        design = case[2] if len(case) > 2 else None
+        t0 = time.perf_counter()
+        prob = paper_step2_system(cfg, design)
+        system, ctrl, obs = prob["system"], prob["ctrl"], prob["obs"]
+        runs = [cert.solve_feasibility(system, s, rtol=rtol) for s in solvers]
+        Z, info = cert.step2_pbh_certificate(system, ctrl, obs)
+        pbh = None if Z is None else cert.check_certificate(system, Z, source="PBH unobservable mode")
+        farkas = None
+        if certificate_solver is not None:
+            g = info.get("group", 0) if Z is not None else 0
+            keep = [k for k, lab in enumerate(system.labels)
+                    if lab == "P3 floor" or lab == f"(54) group {g}" or lab.endswith(f"group {g}")
+                    or (lab.startswith("(53)") and obs[int(lab.split()[-1])]["g"] == g)]
+            fr = cert.farkas_certificate(system.subset(keep), certificate_solver)
+            if fr.check is None or not fr.check.passed:
+                fr = cert.farkas_certificate(system, certificate_solver)
+            farkas = fr
+        mode = ("none with |z| >= 1/sqrt(2)" if Z is None else
+                f"z = {info['z']:.6g} of observer combination {info['obs']} (group {info['group']}), "
+                f"||[zI - A; C] u|| / ||[A; C]|| = {info['pbh_residual_rel']:.2g}")
+        row = {"coefficients": name, "unknowns": system.n_vars, "LMI blocks": len(system.F0)}
+        for r in runs:
+            row[f"status {r.solver}"] = _status(r)
+        fchk = None if farkas is None else farkas.check
+        row.update({
+            "points": "; ".join(_point_text(r) for r in runs),
+            "PBH mode": mode,
+            "PBH certificate": _cert_text(pbh),
+            "solver certificate": ("not run" if farkas is None else
+                                   f"{farkas.solver} ({farkas.status}, least violation t* = "
+                                   f"{farkas.t if farkas.t is not None else float('nan'):.3g}): " + _cert_text(fchk)),
+        })
+        words, best = _judge(runs, [pbh, fchk], radius_min)
+        row.update({
+            "certified violation": float("nan") if best is None else best.violation,
+            "certificate radius": float("nan") if best is None else best.radius,
+            "outcome": words,
+            "time s": time.perf_counter() - t0,
+        })
+        rows.append(row)
     return rows

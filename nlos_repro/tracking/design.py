@@ -22,13 +22,14 @@ import numpy as np
 from repro_core.linsys import VerificationReport, block_report, group_identical, hinf_norm_squared
 
 from ..config import SectionV
-from ..fuzzy import TSModel, build_ts_model, circular_memberships
+from ..fuzzy import TSModel, build_ts_model, sector_heading_model
 from ..lmi.theorem2 import (ClosedLoop, Step1Result, Step2Result, design_step1, design_step2, theorem2_block,
                             verify_theorem2)
 from ..lmi.verify import LMIVerificationError
 from ..model import input_matrix
-from .error_model import coupling_matrix, disturbance_matrix, linear_error_model
-from .observer import ObserverSystem, controller_memberships, controller_rules, observer_system
+from .error_model import (coupling_matrix, disturbance_matrix, linear_error_model, vertex_coupling_matrix,
+                          vertex_disturbance_matrix)
+from .observer import ObserverSystem, controller_memberships, controller_rules, controller_vertices, observer_system
 from .settings import TrackingDesign
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "verify_design",
     "frozen_loop_hinf_norms",
     "loop_matrices",
+    "step1_rule_gains",
 ]
 
 
@@ -119,11 +121,12 @@ class TrackingController:
             rep_of[(k, l, int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())] = b
         represents = [[] for _ in loops]
         J, Kc = obs.A.shape[0], self.K.shape[0]
+        common = self.design.uses_common_gain
         for k in range(Kc):
             for l in range(Kc):
                 for i in range(J):
                     for j in range(J):
-                        key = (k, l, int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())
+                        key = (k, 0 if common else l, int(obs.gain_group[i]), obs.A[i].tobytes(), obs.C[j].tobytes())
                         represents[rep_of[key]].append([k, l, i, j])
         return {
             "P": self.P_bar, "rho": self.rho, "rtol": self.design.verify_rtol,
@@ -133,6 +136,7 @@ class TrackingController:
             "disturbance": [f"v_bar ({obs.H.shape[1]})", "r (3)"],
             "pair_order": "[k, l, i, j]: controller rules (k: model, l: gain), observer rules (i: model and gain, "
                           "j: output), 0-based",
+            "construction": self.design.construction, "common_gain": self.design.uses_common_gain,
             "n_combinations": Kc * Kc * J * J,
             "blocks": [{"pair": list(lp.label), "A": lp.A, "H": lp.H, "W": self.Q_bar + lp.F.T @ self.R @ lp.F,
                         "represents": represents[b]} for b, lp in enumerate(loops)],
@@ -167,7 +171,9 @@ def closed_loop_combinations(ctrl: "TrackingController | dict", *, all_pairs=Tru
     ctrl : TrackingController
     all_pairs : bool
         True: every one of K^2 x J^2 combinations (the check of (43)); False: only the
-        distinct ones (observer pairs reduced to (heading group of i, output of j)).
+        distinct ones (observer pairs reduced to (heading group of i, output of j)). With a
+        common gain (``design.uses_common_gain``) the pairs (k, l) are identical to (k, 0) and
+        only l = 0 is assembled.
 
     Returns
     -------
@@ -180,7 +186,6 @@ def closed_loop_combinations(ctrl: "TrackingController | dict", *, all_pairs=Tru
     Kc = A_e.shape[0]
     J, n = obs.A.shape[0], obs.n_states
     nv = obs.H.shape[1]
-    rp = ctrl.rule_points
     A_r, B_r = ctrl.A_r, ctrl.B_r
     v0 = 5 if obs.smoothing else 0
     if all_pairs:
@@ -193,19 +198,21 @@ def closed_loop_combinations(ctrl: "TrackingController | dict", *, all_pairs=Tru
                 if key not in seen:
                     seen.add(key)
                     obs_pairs.append((i, j))
-    theta_i = ts.operating_points[:, 2]
+    hv = ts.heading_cos_sin[obs.gain_group]          # (c, s) each rule's heading stands for
+    cv = controller_vertices(ctrl.design)            # (dd, c, s) each controller rule stands for
+    gains = [0] if ctrl.design.uses_common_gain else range(Kc)
     out = []
     cache = {}
     for i, j in obs_pairs:
         Ao = obs.A[i] - L[i] @ obs.C[j]
         H3 = obs.H - L[i] @ obs.N
         for k in range(Kc):
-            Hv = disturbance_matrix(theta_i[i], rp[k, 1])
-            for l in range(Kc):
+            Hv = vertex_disturbance_matrix(*hv[i], *cv[k, 1:])
+            for l in gains:
                 key = (i, k, l)
                 if key not in cache:
                     Gam = np.zeros((3, n))
-                    Gam[:, obs.pose_slice] = coupling_matrix(theta_i[i])
+                    Gam[:, obs.pose_slice] = vertex_coupling_matrix(*hv[i])
                     Sig = np.zeros((2, n))
                     if obs.smoothing and ctrl.design.cancel_actuator_bias:
                         Sig[:, :2] = np.eye(2)
@@ -250,6 +257,10 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
     if not isinstance(design, TrackingDesign):
         raise TypeError(f"design: expected a TrackingDesign, got {type(design).__name__}")
     ts = build_ts_model(cfg) if ts is None else ts
+    if design.construction == "sector" and ts.heading_vertices is None:
+        ts = sector_heading_model(ts)
+    elif design.construction == "interpolation" and ts.heading_vertices is not None:
+        raise ValueError("ts: has sector heading vertices, but design.construction is 'interpolation'")
     t0 = time.perf_counter()
     obs = observer_system(cfg, ts, smoothing=smoothing)
     pts, A_e, B_e = controller_rules(design)
@@ -259,26 +270,28 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
     R = design.r * np.eye(2)
     A_r = design.a_r * np.eye(3)
     B_r = np.eye(3) - A_r
-    s1 = design_step1(list(A_e), list(B_e), Q1, R, [(k, l) for k in range(Kc) for l in range(Kc)],
-                      n_gains=Kc, lam=design.step1_decay, objective="max_min_eig", solver=solver, strict=True,
-                      rtol=design.verify_rtol)
-    K = np.stack(s1.K)
+    common = design.uses_common_gain
+    pairs = [(k, 0) for k in range(Kc)] if common else [(k, l) for k in range(Kc) for l in range(Kc)]
+    s1 = design_step1(list(A_e), list(B_e), Q1, R, pairs, n_gains=1 if common else Kc, lam=design.step1_decay,
+                      objective="max_min_eig", solver=solver, strict=True, rtol=design.verify_rtol)
+    K = np.repeat(np.stack(s1.K), Kc, axis=0) if common else np.stack(s1.K)
     # controller-side pieces per (k, l, heading group g); observer pieces per distinct (g, C_j)
-    theta_g = ts.theta_points
+    hv = ts.heading_cos_sin
+    cv = controller_vertices(design)
     n = obs.n_states
     v0 = 5 if obs.smoothing else 0
     nv = obs.H.shape[1]
     ctrl_list = []
     for g in range(obs.n_groups):
         Gam = np.zeros((3, n))
-        Gam[:, obs.pose_slice] = coupling_matrix(theta_g[g])
+        Gam[:, obs.pose_slice] = vertex_coupling_matrix(*hv[g])
         Sig = np.zeros((2, n))
         if obs.smoothing and design.cancel_actuator_bias:
             Sig[:, :2] = np.eye(2)
         for k in range(Kc):
             H1 = np.zeros((3, nv))
-            H1[:, v0 : v0 + 3] = disturbance_matrix(theta_g[g], pts[k, 1])
-            for l in range(Kc):
+            H1[:, v0 : v0 + 3] = vertex_disturbance_matrix(*hv[g], *cv[k, 1:])
+            for l in ([0] if common else range(Kc)):
                 ctrl_list.append({"A11": A_e[k] + B_e[k] @ K[l], "A13": B_e[k] @ (K[l] @ Gam + Sig), "H1": H1,
                                   "F1": K[l], "F3": K[l] @ Gam, "g": g})
     obs_list, seen = [], set()
@@ -312,6 +325,25 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
             raise LMIVerificationError(f"Theorem 2 check (43) failed for the designed gains: {rep.message}",
                                        report=rep)
     return ctrl
+
+
+def step1_rule_gains(design: TrackingDesign, *, solver=None):
+    """Step 1 (49) on the controller rules with one gain per rule (no common-gain restriction).
+
+    The evidence for :attr:`TrackingDesign.common_gain`: Step 1 depends only on the error model
+    (A_k, B_k, Q1, R), so this is the Step 1 of any design with these rules; if its rule gains
+    come out equal, a common gain loses nothing.
+
+    Returns
+    -------
+    Step1Result
+        ``K`` one gain per controller rule, ``min_eig_W1``.
+    """
+    _, A_e, B_e = controller_rules(design)
+    Kc = A_e.shape[0]
+    return design_step1(list(A_e), list(B_e), design.q1 * np.eye(3), design.r * np.eye(2),
+                        [(k, l) for k in range(Kc) for l in range(Kc)], n_gains=Kc, lam=design.step1_decay,
+                        objective="max_min_eig", solver=solver, strict=True, rtol=design.verify_rtol)
 
 
 def frozen_loop_hinf_norms(ctrl: TrackingController, loops=None) -> dict:
@@ -370,7 +402,8 @@ class OperatingRangeCheck:
     rel : (nh, nt, ns)             worst lambda_max / max(1, ||block||) over the position rules C_j
     lam : (nh, nt, ns)             lambda_max of that worst block
     report : VerificationReport    over every block; labels (heading deg, turn, speed, j)
-    rule_points_rel : float        the same check at the rule points only (must pass: a self-test)
+    rule_points_rel : float        the same check at the rule points only (must pass: a self-test);
+                                   nan for the sector construction (its vertices are not operating points)
     """
 
     headings: np.ndarray
@@ -404,7 +437,8 @@ class OperatingRangeCheck:
     def as_dict(self) -> dict:
         """Plain dict for results files."""
         return {"headings_deg": np.rad2deg(self.headings), "turns": self.turns, "speeds": self.speeds,
-                "worst_rel": self.rel, "worst_lambda_max": self.lam, "covered": self.covered, "rule_points_rel": self.rule_points_rel,
+                "worst_rel": self.rel, "worst_lambda_max": self.lam, "covered": self.covered,
+                "rule_points_rel": None if np.isnan(self.rule_points_rel) else self.rule_points_rel,
                 "report": self.report.as_dict()}
 
 
@@ -445,8 +479,9 @@ def loop_matrices(ctrl: TrackingController, theta, dth_r, dd_r, C, *, model="exa
     beta = controller_memberships(design, dd_r, dth_r)
     Kb = np.einsum("k,kmn->mn", beta, ctrl.K)
     groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
-    th_pts = ctrl.ts.theta_points
-    mu = circular_memberships(np.array([theta]), th_pts)[0]
+    hv = ctrl.ts.heading_cos_sin
+    cv = controller_vertices(design)
+    mu = ctrl.ts.heading_memberships(np.array([theta]))[0]
     if model == "exact":
         A_e, B_e = linear_error_model(dd_r, dth_r)
         G = coupling_matrix(theta)
@@ -454,8 +489,8 @@ def loop_matrices(ctrl: TrackingController, theta, dth_r, dd_r, C, *, model="exa
         B_th = input_matrix(theta)
     else:  # the T-S interpolation of every matrix, which the rule blocks cover by convexity
         A_e, B_e = np.einsum("k,kij->ij", beta, ctrl.A_e), np.einsum("k,kij->ij", beta, ctrl.B_e)
-        G = sum(m * coupling_matrix(t) for m, t in zip(mu, th_pts))
-        Hv = sum(m * b * disturbance_matrix(t, w) for m, t in zip(mu, th_pts) for b, w in zip(beta, ctrl.rule_points[:, 1]))
+        G = sum(m * vertex_coupling_matrix(*h) for m, h in zip(mu, hv))
+        Hv = sum(m * b * vertex_disturbance_matrix(*h, *c[1:]) for m, h in zip(mu, hv) for b, c in zip(beta, cv))
         B_th = np.einsum("g,gij->ij", mu, ctrl.ts.B_local[groups])
     Gam = np.zeros((3, n))
     Gam[:, obs.pose_slice] = G
@@ -546,16 +581,18 @@ def operating_range_check(ctrl: TrackingController, *, headings=None, turns=None
                        f"(43) at the {'exact linearization' if model == 'exact' else 'T-S interpolation'} "
                        "(heading deg, turn, speed, output rule)")
     # self-test: at the rule points with the rule gain (beta = e_k) the grid blocks are stored blocks
-    th_pts = ctrl.ts.theta_points
-    self_rel = []
-    for th in th_pts:
-        for s_, w in ctrl.rule_points:
-            ev = np.linalg.eigvalsh(np.stack(_range_blocks(ctrl, th, w, s_, C_list)))
-            self_rel.append(float(np.max(ev[:, -1] / np.maximum(1.0, np.abs(ev).max(axis=1)))))
+    # (interpolation only: the vertices of the sector construction are not operating points)
+    self_rel = [float("nan")]
+    if ctrl.design.construction == "interpolation":
+        self_rel = []
+        for th in ctrl.ts.theta_points:
+            for s_, w in ctrl.rule_points:
+                ev = np.linalg.eigvalsh(np.stack(_range_blocks(ctrl, th, w, s_, C_list)))
+                self_rel.append(float(np.max(ev[:, -1] / np.maximum(1.0, np.abs(ev).max(axis=1)))))
     return OperatingRangeCheck(headings, turns, speeds, rel, lam_w, rep, max(self_rel))
 
 
-def gain_spread(ctrl: TrackingController, beta=None) -> dict:
+def gain_spread(ctrl: TrackingController, beta=None, *, K=None) -> dict:
     """How fuzzy the controller and the observer are: spread of the rule gains and of the memberships.
 
     Parameters
@@ -563,6 +600,9 @@ def gain_spread(ctrl: TrackingController, beta=None) -> dict:
     ctrl : TrackingController
     beta : array_like (T, K), optional
         Controller memberships along a run (e.g. ``reference_plan(cfg, design).beta``).
+    K : array_like (K, 2, 3), optional
+        Rule gains to measure instead of ``ctrl.K`` (e.g. those of :func:`step1_rule_gains`
+        when ``ctrl`` was designed with a common gain).
 
     Returns
     -------
@@ -579,13 +619,16 @@ def gain_spread(ctrl: TrackingController, beta=None) -> dict:
         return max(np.linalg.norm(a - b, 2) for a in G for b in G) / ref
 
     obs = ctrl.observer
+    Ks = ctrl.K if K is None else np.asarray(K, float)
+    if Ks.shape != ctrl.K.shape:
+        raise ValueError(f"K: expected shape {ctrl.K.shape}, got {Ks.shape}")
     groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
-    out = {"controller_gain_spread": float(spread(ctrl.K)), "observer_gain_spread": float(spread(ctrl.L[groups])),
-           "n_controller_rules": int(ctrl.K.shape[0]), "n_observer_gains": len(groups),
-           "controller_gain_norm": float(max(np.linalg.norm(k, 2) for k in ctrl.K))}
+    out = {"controller_gain_spread": float(spread(Ks)), "observer_gain_spread": float(spread(ctrl.L[groups])),
+           "n_controller_rules": int(Ks.shape[0]), "n_observer_gains": len(groups),
+           "controller_gain_norm": float(max(np.linalg.norm(k, 2) for k in Ks))}
     if beta is not None:
         beta = np.asarray(beta, float)
-        Kt = np.einsum("tk,kmn->tmn", beta, ctrl.K)
+        Kt = np.einsum("tk,kmn->tmn", beta, Ks)
         diff = np.linalg.norm(Kt[:, None] - Kt[None, :], 2, axis=(-2, -1))
         out.update({"membership_min": beta.min(axis=0), "membership_max": beta.max(axis=0),
                     "membership_spread": float((beta.max(axis=0) - beta.min(axis=0)).max()),

@@ -10,15 +10,16 @@ derives the chord step length and turn that are the premises of the controller r
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..augmented import TrackingSystem, tracking_system
 from ..config import SectionV
-from ..fuzzy import TSModel, build_ts_model, triangular_memberships
+from ..fuzzy import TSModel, build_ts_model, polygon_weights, triangular_memberships
 from ..scenario import reference_trajectory
-from .error_model import linear_error_model
+from .error_model import vertex_error_model
 from .settings import TrackingDesign
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "reference_plan",
     "controller_memberships",
     "controller_rules",
+    "controller_vertices",
 ]
 
 
@@ -132,15 +134,46 @@ def reference_plan(cfg: SectionV, design: TrackingDesign) -> ReferencePlan:
     return ReferencePlan(r[: T + 1], Xr, theta_c, dd, dth, beta)
 
 
+def controller_vertices(design: TrackingDesign) -> np.ndarray:
+    """(K, 3): the (dd_r, cos dth_r, sin dth_r) each controller rule stands for.
+
+    "interpolation": the grid ``speed_points`` x ``turn_points`` (points on the unit circle);
+    "sector": the two extreme speeds x the triangle (cos w, -sin w), (cos w, sin w),
+    (1 / cos w, 0) with w = ``turn_range``, which contains the arc |dth_r| <= w (its sides are
+    the chord and the tangents at the ends).
+    """
+    if design.construction == "sector":
+        w = design.turn_range
+        tri = [(math.cos(w), -math.sin(w)), (math.cos(w), math.sin(w)), (1.0 / math.cos(w), 0.0)]
+        return np.array([(s, c, sn) for s in (min(design.speed_points), max(design.speed_points)) for c, sn in tri])
+    return np.array([(s, math.cos(w), math.sin(w)) for s in design.speed_points for w in design.turn_points])
+
+
 def controller_memberships(design: TrackingDesign, dd_r, dth_r):
-    """Product of triangular memberships over (dd_r, dth_r) (shoulders beyond the points)."""
-    ms = triangular_memberships(np.asarray(dd_r, float), np.asarray(design.speed_points))
-    mt = triangular_memberships(np.asarray(dth_r, float), np.asarray(design.turn_points))
+    """Memberships of the controller rules at (dd_r, dth_r), shape (..., K).
+
+    "interpolation": product of triangular memberships over (dd_r, dth_r) (shoulders beyond
+    the points). "sector": linear in dd_r between the two speeds times the barycentric
+    coordinates of (cos dth_r, sin dth_r) in the turn triangle (:func:`controller_vertices`),
+    exact inside the range, shoulders outside it (e.g. the zero-length first chord of the
+    reference model).
+    """
+    dd_r = np.asarray(dd_r, float)
+    dth_r = np.asarray(dth_r, float)
+    if design.construction == "sector":
+        ms = triangular_memberships(dd_r, np.array([min(design.speed_points), max(design.speed_points)]))
+        tri = controller_vertices(design)[:3, 1:]
+        mt = polygon_weights(np.stack([np.cos(dth_r), np.sin(dth_r)], axis=-1), tri, outside="shoulder")
+    else:
+        ms = triangular_memberships(dd_r, np.asarray(design.speed_points))
+        mt = triangular_memberships(dth_r, np.asarray(design.turn_points))
     return (ms[..., :, None] * mt[..., None, :]).reshape(*np.shape(dd_r), -1)
 
 
 def controller_rules(design: TrackingDesign):
-    """Operating points (K, 2) and local error models A_k (K, 3, 3), B_k (K, 3, 2)."""
-    pts = np.array([(s, w) for s in design.speed_points for w in design.turn_points])
-    AB = [linear_error_model(s, w) for s, w in pts]
+    """Operating points (K, 2) = (dd_r, turn angle of the vertex) and local error models
+    A_k (K, 3, 3), B_k (K, 3, 2) at the vertices of :func:`controller_vertices`."""
+    V = controller_vertices(design)
+    pts = np.column_stack([V[:, 0], np.arctan2(V[:, 2], V[:, 1])])
+    AB = [vertex_error_model(*v) for v in V]
     return pts, np.stack([a for a, _ in AB]), np.stack([b for _, b in AB])

@@ -61,6 +61,22 @@ class TrackingDesign:
         Largest |Delta theta| command (rad per step) sent to the plant (saturation).
     max_speed_step : float
         Largest |Delta d| command (m per step).
+    construction : {"interpolation", "sector"}
+        How the T-S rules stand for the heading and the turn. "interpolation": rule points on the
+        circle (headings) and at ``turn_points`` with triangular memberships, which interpolate
+        the rotations and so miss the matrices between the points. "sector": the exact
+        sector-nonlinearity construction -- heading vertices of the polygon circumscribed about
+        the unit circle (:func:`nlos_repro.fuzzy.sector_heading_model`) and turn vertices of the
+        triangle around the arc |dth_r| <= ``turn_range``, times the two extreme
+        ``speed_points``; every matrix of (41) is then exactly a convex combination of vertex
+        values at every heading, turn in range and speed in range, so (43) on the vertex blocks
+        covers the operating range. Implies ``common_gain``.
+    turn_range : float
+        Half-width of the reference turns (rad/step) the sector construction covers.
+    common_gain : bool
+        One feedback gain for every controller rule. Exact for Step 1: with every pair (k, l)
+        of (49) imposed, any one K_l satisfies the blocks of every model k, so a common gain
+        reaches the same W_1; it halves the blocks of Step 2 (pairs (k, l) -> k).
     bias_ekf_drive_scale : float
         Beyond the paper: factor on the smoothing models' drive (the RMS of the extrapolation
         errors f~, s~) in the extended Kalman filter on (26) that serves as the reference
@@ -80,6 +96,9 @@ class TrackingDesign:
     verify_rtol: float = DEFAULT_RTOL
     max_heading_step: float = math.pi / 4
     max_speed_step: float = 5.0
+    construction: str = "interpolation"
+    turn_range: float = 0.05
+    common_gain: bool = False
     bias_ekf_drive_scale: float = 3.0
 
     def __post_init__(self):
@@ -112,6 +131,15 @@ class TrackingDesign:
             raise TrackingDesignError("step2_solver", f"must be a cvxpy solver name, got {self.step2_solver!r}")
         if self.step2_method not in ("paper", "exact"):
             raise TrackingDesignError("step2_method", f"must be 'paper' or 'exact', got {self.step2_method!r}")
+        if self.construction not in ("interpolation", "sector"):
+            raise TrackingDesignError("construction", f"must be 'interpolation' or 'sector', got {self.construction!r}")
+        if not (isinstance(self.turn_range, int | float) and 0 < self.turn_range < math.pi / 3):
+            raise TrackingDesignError("turn_range", f"must lie in (0, pi/3) rad per step, got {self.turn_range!r}")
+        if self.construction == "sector" and len(self.speed_points) != 2:
+            raise TrackingDesignError("speed_points", "the sector construction takes the speed range as exactly two "
+                                      f"points (min, max), got {list(self.speed_points)}")
+        if not isinstance(self.common_gain, bool):
+            raise TrackingDesignError("common_gain", f"must be a bool, got {self.common_gain!r}")
         if not isinstance(self.cancel_actuator_bias, bool):
             raise TrackingDesignError("cancel_actuator_bias", f"must be a bool, got {self.cancel_actuator_bias!r}")
         if not (0 < self.verify_rtol < 1e-3):
@@ -123,8 +151,15 @@ class TrackingDesign:
 
     @property
     def n_rules(self) -> int:
-        """Number of controller rules."""
+        """Number of controller rules (vertices for the sector construction)."""
+        if self.construction == "sector":
+            return 2 * 3
         return len(self.speed_points) * len(self.turn_points)
+
+    @property
+    def uses_common_gain(self) -> bool:
+        """True when every controller rule has the same gain (``common_gain`` or the sector construction)."""
+        return self.common_gain or self.construction == "sector"
 
     def deviations(self) -> list[Deviation]:
         """Paper's value, value used and reason for every field."""
@@ -177,6 +212,16 @@ class TrackingDesign:
                       "(counted in the simulation output)."),
             Deviation("verify_rtol", "(43)", "LMI toolbox feasibility", f"lambda_max <= {self.verify_rtol:g} max(1, ||block||)",
                       "Same relative tolerance as the Theorem 1 check (nlos_repro.lmi.verify)."),
+            Deviation("construction", "(9), (26), (32)", "rules at operating points, interpolated",
+                      self.construction + (f" (headings: circumscribed polygon; turns |dth_r| <= {self.turn_range:g} rad/step; "
+                                           "one common gain)" if self.construction == "sector" else ""),
+                      "Three heading points interpolate the rotations B(theta), G(theta), H_v(theta) with errors up "
+                      "to 0.5, so (43) on the rule blocks does not cover the headings between them (notebook). The "
+                      "sector construction makes every matrix of (41) a convex combination of its vertex values."),
+            Deviation("common_gain", "(32), (49)", "one K_j per rule",
+                      "one gain for every controller rule" if self.uses_common_gain else "one gain per controller rule",
+                      "Exact for Step 1 (any K_l of a solution satisfies every model's block); Step 1 returns "
+                      "identical rule gains anyway (notebook)."),
             Deviation("bias_ekf_drive_scale", "Fig. 3", "no reference estimator",
                       f"EKF on (26) with the f~, s~ drive x{self.bias_ekf_drive_scale:g} the RMS of the extrapolation errors",
                       "Beyond the paper, to separate the observer's failure from the information's. The "
