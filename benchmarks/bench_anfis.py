@@ -8,10 +8,14 @@ Usage::
 Throughput: epochs per second of :meth:`teleop_sanfis.anfis.ANFIS.fit` with 4 inputs,
 2 MFs each (16 rules, 104 parameters) on the 500 Mackey-Glass training pairs; one epoch
 is one least-squares pass plus one premise gradient step. The best of ``--repeats``
-runs is reported. BLAS threading matters for these small matrices: on the 2-core
-development machine (shared with other jobs) ``OPENBLAS_NUM_THREADS=1`` gave a steady
-~590-640 epochs/s (1.6 ms/epoch), the default two OpenBLAS threads anywhere between
-~55 and ~320 epochs/s depending on the other load.
+runs is reported.
+
+Measured (``python benchmarks/bench_anfis.py --skip-jang``, 300 epochs, best of 3) on the
+2-core development machine (Intel Xeon, Linux 6.18, ``OPENBLAS_NUM_THREADS=1``) while other
+agents kept the load average at about 7.5: 240 epochs/s (4.2 ms/epoch) training only,
+229 epochs/s (4.4 ms/epoch) with the validation pass (user CPU 4.5 s of 11.8 s wall: the
+process got well under a core, so the rate depends on the load; an idle machine and other BLAS
+thread counts were not measured).
 
 The Jang column quotes the values usually cited from Jang (1993) (Mackey-Glass: RMSE
 0.0016 training / 0.0015 checking after 500 epochs, NDEI 0.007; Example 2: APE 0.043 %

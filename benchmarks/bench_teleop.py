@@ -14,10 +14,26 @@ Prints
   4 RK4 steps each), uncompensated and with the trained compensator, as wall seconds,
   real-time factor and microseconds per control period; and the cost of one plant
   right-hand side;
-* the wall time of one Monte Carlo seed of the notebook (training run, 4 trainings, 5 test
-  runs).
+* the wall time of one Monte Carlo seed with every method of
+  :data:`teleop_sanfis.controller.METHODS` (training run, 5 trainings, 6 test runs): test runs
+  only, with the 6 manoeuvre runs, and with the learning curves of ANFIS and SANFIS as well (as
+  the notebook runs it).
 
 The best of ``--repeats`` timings is reported (the 2-core machine is shared).
+
+Measured (``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_teleop.py``, defaults, twice) on the
+2-core development machine (Intel Xeon, Linux 6.18) while other agents kept the load average at
+7 to 8: the process got only part of a core, so the wall times vary by tens of percent between
+runs (ranges over the two runs; an idle machine was not available):
+
+* training, 2 MFs (8 rules): 31-32 epochs/s uniform, 29-31 epochs/s Simpson 1/3 (about 1 s per
+  30-epoch training); 3 MFs (27 rules): 7-9 and 7 epochs/s;
+* test run: 1.26-1.78 s uncompensated (315-446 us per control period), 1.86-2.39 s with the
+  compensator; one plant right-hand side 11.5-15.0 us;
+* one seed: 18.6-19.9 s with test runs only, 20.8-23.3 s with the manoeuvre runs, 17.5 s with the
+  learning curves of ANFIS and SANFIS as well (the load, not the work, sets these differences).
+  In CPU seconds (``time.process_time`` in a separate script, seed 1, same load) a seed took
+  8.6 s with test runs only and 13.2 s as the notebook runs it.
 """
 
 from __future__ import annotations
@@ -101,9 +117,14 @@ def main():
     print(f"  plant right-hand side: {1e6 * seconds / calls:.1f} us per call")
 
     if not args.no_seed:
-        seconds, _ = best_of(1, lambda: montecarlo.run_seed(cfg, 0, tuple(controller.METHODS)))
-        print(f"\none Monte Carlo seed ({len(controller.METHODS)} methods, {cfg.epochs} epochs): "
-              f"{seconds:.1f} s")
+        print()
+        methods = tuple(controller.METHODS)
+        for label, options in (("test runs only", dict(manoeuvres=False)),
+                               ("with manoeuvre runs", dict(manoeuvres=True)),
+                               ("with manoeuvre runs and learning curves (as the notebook)",
+                                dict(manoeuvres=True, learning=True))):
+            seconds, _ = best_of(1, lambda: montecarlo.run_seed(cfg, 0, methods, **options))
+            print(f"one Monte Carlo seed ({len(methods)} methods, {cfg.epochs} epochs), {label}: {seconds:.1f} s")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,12 @@ Rules
   times (:func:`repro_core.claims.judge_effect`).
 * "within 15 s": the upper end of the interval of SANFIS' convergence time below 15 s, every
   seed converged (:func:`repro_core.claims.judge_threshold`).
+* the same convergence claims on settling per manoeuvre (:func:`settling_claims`, separate rows
+  ``*:settling``; the payload's ``"settling"`` entry, :func:`teleop_sanfis.tables.settling_summary`):
+  Table 1 ranges against the mean settling time over the manoeuvres; the ordering on the paired
+  difference of those means; "within 15 s" on the slowest manoeuvre over all seeds (every
+  manoeuvre must settle within its hold). Each row states the power: the smallest paired difference
+  detectable at 80 % power, or the interval's half-width.
 * passivity of (4)-(6) (:func:`passivity_claim`): the smallest energy the master-slave channel
   absorbs, over the delays, delay kinds, operator grips and layers of the delay study
   (:mod:`teleop_sanfis.channel`), must stay above ``-cfg.channel_energy_tolerance``
@@ -40,7 +46,7 @@ from .montecarlo import MonteCarloResult
 from .paper import CRITERIA, PAPER_TABLES, claim
 from .tables import error_tables, table1
 
-__all__ = ["verdicts", "claims", "passivity_claim"]
+__all__ = ["verdicts", "claims", "passivity_claim", "settling_claims"]
 
 #: The SANFIS readings (method of :data:`teleop_sanfis.controller.METHODS`, words), headline first;
 #: why this one is the headline: :func:`teleop_sanfis.config.deviations`, entry "SANFIS".
@@ -130,7 +136,86 @@ def claims(payload, *, page, cell_tag):
         for key, entry in payload[table].items():
             out.append(_error_claim(table, key, entry, page, cell_tag))
     out += _table1_claims(payload, page, cell_tag)
+    if "settling" in payload:
+        out += settling_claims(payload["settling"], page=page, cell_tag=cell_tag)
     return out
+
+
+def settling_claims(settling, *, page, cell_tag):
+    """The convergence claims of Table 1 and Sec. 5 judged on settling per manoeuvre.
+
+    Parameters
+    ----------
+    settling : dict
+        :func:`teleop_sanfis.tables.settling_summary` (with ANFIS and SANFIS).
+
+    Returns
+    -------
+    list of Claim
+        ``table1:ANFIS:settling``, ``table1:SANFIS:settling``, ``table1:order:settling``,
+        ``conv15:settling`` (those whose methods are present).
+    """
+    methods = settling["methods"]
+    band = settling["band"]
+    words = (f"band {band:g} x step on Theta_s, {len(settling['manoeuvres'])} manoeuvres per seed, unsettled "
+             f"censored at the {settling['censor_s']:g} s hold")
+    out = []
+    for name in ("ANFIS", "SANFIS"):
+        if name not in methods:
+            continue
+        paper = claim(f"table1:{name}:settling")
+        ci = methods[name]["mean_settling_s"]
+        lo, hi = PAPER_TABLES["table1"][name]
+        reading = Reading("mean settling time over the manoeuvres, interval over seeds", ci["mean"], _interval(ci),
+                          words)
+        verdict = judge_value(paper, [reading], abs_tol=(hi - lo) / 2)
+        half = None if ci.get("low") is None else (ci["high"] - ci["low"]) / 2
+        verdict = verdict.with_note(
+            f"power: the interval's half-width is {half:.3g} s against the {lo:g}-{hi:g} s range"
+            if half is not None else "power: fewer than 2 seeds")
+        out.append(Claim(paper, verdict, (reading,), _fmt(ci), page, cell_tag))
+    diff = settling["differences"].get("SANFIS_minus_ANFIS")
+    if diff is not None:
+        paper = claim("table1:order:settling")
+        periods, why = CRITERIA["settling_resolution_periods"]
+        grid = periods * settling["control_period_s"]
+        ci = None if diff.get("low") is None else (diff["low"] - grid, diff["high"] + grid)
+        reading = Reading("SANFIS minus ANFIS mean settling time, paired over seeds", diff["mean"], ci,
+                          f"{words}; interval widened by {grid:g} s: {why}")
+        verdict = judge_effect(paper, [reading], direction=-1)
+        verdict = verdict.with_note(_settling_power(diff, settling))
+        out.append(Claim(paper, verdict, (reading,), _fmt(diff), page, cell_tag))
+    if "SANFIS" in methods:
+        paper = claim("conv15:settling")
+        row = methods["SANFIS"]
+        value = row["longest_s"] if row["all_settled"] else math.inf
+        reading = Reading("slowest SANFIS manoeuvre over all seeds (every manoeuvre must settle)", value, None,
+                          f"{100 * row['settled_fraction']:.0f} % of manoeuvres settled; {words}")
+        verdict = judge_threshold(paper, [reading], paper.value,
+                                  criterion="every manoeuvre settled, the slowest below 15 s")
+        notes = [f"the manoeuvre window is {settling['censor_s']:g} s, so an unsettled manoeuvre counts as not "
+                 "converged within 15 s"]
+        for other in ("ANFIS", "baseline"):
+            if other in methods:
+                o = methods[other]
+                notes.append(f"{other}: {100 * o['settled_fraction']:.0f} % settled, slowest "
+                             f"{'n/a' if o['longest_s'] is None else format(o['longest_s'], '.3g')} s")
+        out.append(Claim(paper, verdict.with_note("; ".join(notes)), (reading,),
+                         "not every manoeuvre settled" if not row["all_settled"] else f"{value:.3g} s",
+                         page, cell_tag))
+    return out
+
+
+def _settling_power(diff, settling):
+    if diff.get("mdd") is None:
+        return "power: fewer than 2 paired seeds"
+    text = (f"power ({diff['n']} paired seeds): the smallest |SANFIS - ANFIS| mean settling difference detectable "
+            f"at 80 % power (two-sided 5 %) is {diff['mdd']:.3g} s")
+    base = settling["differences"].get("ANFIS_minus_baseline")
+    if base is not None and base.get("low") is not None:
+        text += (f"; for scale, ANFIS minus no compensation: {base['mean']:.3g} s "
+                 f"[{base['low']:.3g}, {base['high']:.3g}]")
+    return text
 
 
 # ----------------------------------------------------------------------------- private
@@ -206,7 +291,7 @@ def _table1_claims(payload, page, cell_tag):
         ci = t1[name]["convergence_time_s"]
         reading = Reading("simulated time until the error stays in the band (seeds that converged)", ci["mean"],
                           _interval(ci), f"{ci['n_missing']} seeds did not converge")
-        verdict = judge_value(paper, [reading], abs_tol=(hi - lo) / 2)
+        verdict = judge_value(paper, [reading], abs_tol=(hi - lo) / 2).with_note(_DEGENERATE)
         if name == "SANFIS":
             verdict = verdict.with_note(_TABLE1_INCONSISTENCY)
         out.append(Claim(paper, verdict, (reading,), _fmt(ci), page, cell_tag))
@@ -226,6 +311,9 @@ def _table1_claims(payload, page, cell_tag):
         out.append(Claim(claim("conv15"), verdict, (reading,), _fmt(ci), page, cell_tag))
     return out
 
+
+_DEGENERATE = ("the paper's reading: the test command moves until 38 s, so the time to stay in the band until the "
+               "end is set by the scenario, not the controller; see the ':settling' row")
 
 _TABLE1_INCONSISTENCY = ("the paper contradicts itself here: Table 1 gives SANFIS 15-20 s, Sec. 6 'almost within "
                          "15 seconds'; its training wall time (machine dependent) is in timings/teleop_training.json")

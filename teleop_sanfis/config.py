@@ -40,10 +40,17 @@ __all__ = [
     "deviations",
     "check_channel_timing",
     "PATCH_SIDES",
+    "TRAINING_TARGETS",
 ]
 
 #: Wheel sides a loose-soil patch can lie under.
 PATCH_SIDES = ("both", "right", "left")
+
+#: Training targets of the compensator (:func:`teleop_sanfis.training.training_data`):
+#: ``"difference"`` differentiates the noisy wheel speeds over one period, ``"savgol"`` uses a
+#: Savitzky-Golay smoothing differentiator, ``"oracle"`` is the simulator's true wheel load
+#: ``r F`` (not measurable on a robot; a diagnostic upper bound).
+TRAINING_TARGETS = ("difference", "savgol", "oracle")
 
 
 @dataclass(frozen=True)
@@ -146,6 +153,32 @@ class TeleopConfig(FrozenConfig):
         convergence time.
     convergence_window : float
         Length (s) of the trailing window of that moving RMS.
+    training_target : str
+        Target of the compensator training, one of :data:`TRAINING_TARGETS`.
+    target_window : float
+        Length (s) of the Savitzky-Golay window of the ``"savgol"`` target (rounded to an odd
+        number of control periods).
+    target_polyorder : int
+        Polynomial order of that window.
+    manoeuvre_levels : tuple of (float, float)
+        Device positions ``(q_R, q_L)`` (m) of the scripted manoeuvre command, visited in order
+        from rest: each change is one manoeuvre (a step in speed, a turn, a stop).
+    manoeuvre_lead : float
+        Rest (s) before the first manoeuvre.
+    manoeuvre_ramp : float
+        Duration (s) of each step (half-cosine ramp of the device position).
+    manoeuvre_hold : float
+        Time (s) from the start of one manoeuvre to the start of the next (ramp plus hold):
+        the window in which the manoeuvre must settle.
+    settling_band : float
+        Settling band as a fraction of the manoeuvre's step size (the largest change of the
+        commanded wheel speed ``Gamma |Delta q_m|`` over the two wheels).
+    settling_window : float
+        Length (s) of the trailing moving RMS of ``Theta_s`` used for settling (one control
+        period: the error itself).
+    learning_fractions : tuple of float
+        Fractions of the training run (its first part, per wheel) used by the learning curve
+        over the amount of training data; increasing, in (0, 1].
     training_convergence_tol : float
         Training has converged at the first epoch whose weighted RMSE lies within this
         fraction of the run's total improvement above the final value (0.1: 90% of the
@@ -237,6 +270,19 @@ class TeleopConfig(FrozenConfig):
     convergence_band: float = 0.05
     convergence_window: float = 1.0
     training_convergence_tol: float = 0.1
+    # training target (issue 12): a smoothing differentiator instead of a one-period difference
+    training_target: str = "savgol"
+    target_window: float = 0.21
+    target_polyorder: int = 2
+    # scripted manoeuvres and their settling (issue 12): steps in speed, turns, a stop
+    manoeuvre_levels: tuple = ((-0.03, -0.03), (-0.05, -0.05), (-0.05, -0.03), (-0.05, -0.05),
+                               (-0.03, -0.05), (-0.03, -0.03), (0.0, 0.0))
+    manoeuvre_lead: float = 1.0
+    manoeuvre_ramp: float = 0.2
+    manoeuvre_hold: float = 3.0
+    settling_band: float = 0.05
+    settling_window: float = 0.01
+    learning_fractions: tuple = (0.125, 0.25, 0.5, 1.0)
     # communication channel (delay study)
     channel_delays: tuple = (0.0, 0.05, 0.1, 0.25, 0.5)
     channel_delay_variation: float = 0.5
@@ -266,6 +312,11 @@ class TeleopConfig(FrozenConfig):
     def max_wheel_speed_command(self) -> float:
         """Largest commanded wheel speed (rad/s), ``gamma * master_workspace``."""
         return self.gamma * self.master_workspace
+
+    @property
+    def manoeuvre_horizon(self) -> float:
+        """Duration (s) of the scripted manoeuvre run: lead plus one hold per manoeuvre."""
+        return self.manoeuvre_lead + len(self.manoeuvre_levels) * self.manoeuvre_hold
 
     @property
     def passivity_margin(self) -> float:
@@ -524,6 +575,38 @@ def deviations(cfg: TeleopConfig | None = None) -> list[Deviation]:
             "at the slave) keeps the study linear and fast; the full plant is not run with a delay.",
         ),
         Deviation(
+            "training_target, target_window, target_polyorder", "Sec. 4.4, (17)",
+            "'the actual coordinate sensor data and desired angle data set is used SANFIS'; no target, no "
+            "filtering stated",
+            f"target {cfg.training_target!r}: the wheel load tau_s - b_w w - I_w dw/dt with w and dw/dt from a "
+            f"Savitzky-Golay filter of the measured wheel speeds (window {cfg.target_window:g} s, order "
+            f"{cfg.target_polyorder}, centred: the data are recorded first, then fitted) and tau_s smoothed by "
+            "the same window; alternatives 'difference' (one-period difference of the noisy speeds) and "
+            "'oracle' (the simulator's r F)",
+            "A one-period difference of speeds with encoder noise makes the target noise-dominated (its noise "
+            "part is I_w sqrt(2) sigma / h); a smoothing differentiator removes most of it at the cost of "
+            "smearing load changes over the window. The oracle is not measurable on a robot and is kept as a "
+            "diagnostic. The signal-to-noise of each target is measured against the simulator's r F.",
+        ),
+        Deviation(
+            "manoeuvre_levels, manoeuvre_lead, manoeuvre_ramp, manoeuvre_hold, settling_band, settling_window",
+            "Table 1, Sec. 5-6",
+            "'within 15 seconds all the trajectories are convergent'; 'pre-training time' 20-25 s / 15-20 s; no "
+            "command, no band, no definition of convergence",
+            f"besides the paper's reading (convergence_band on the test run), a scripted manoeuvre command: "
+            f"rest {cfg.manoeuvre_lead:g} s, then {len(cfg.manoeuvre_levels)} steps of the device position "
+            f"(speed steps, turns, a stop; {cfg.manoeuvre_ramp:g} s ramps) every {cfg.manoeuvre_hold:g} s; per "
+            f"manoeuvre the time from its start until |Theta_s| ({cfg.settling_window:g} s moving RMS) stays "
+            f"<= {cfg.settling_band:g} x the step of the commanded wheel speed on both wheels until the next "
+            "manoeuvre; an unsettled manoeuvre is censored at the hold time; statistics over manoeuvres and "
+            "seeds; learning curves on the fractions "
+            f"{', '.join(f'{f:g}' for f in cfg.learning_fractions)} of the training run",
+            "The test command moves until 38 s, so a time to 'stay in the band until the end' is set by the "
+            "scenario, not by the controller (about 38 s for any band <= 0.08, 0 s for any band >= 0.12). "
+            "Settling per manoeuvre, with the band relative to the step, is the standard measure that can "
+            "respond to the compensator; the band dependence is part of the sensitivity study.",
+        ),
+        Deviation(
             "Table 1 wall time", "Table 1, Sec. 6",
             "Table 1: pre-training time 15-20 s for SANFIS; Sec. 6: SANFIS 'requires by far the "
             "shortest pre-training time almost within 15 seconds' -- the paper's two statements "
@@ -548,13 +631,14 @@ _POSITIVE = (
     "slip_speed_floor", "resistance_speed_scale", "patch_edge", "control_period",
     "slave_damping_gain", "torque_limit", "test_horizon", "training_horizon",
     "training_level_max", "step_size", "convergence_band", "convergence_window", "training_convergence_tol",
+    "target_window", "manoeuvre_ramp", "manoeuvre_hold", "settling_band", "settling_window",
     "channel_variation_period", "wave_impedance", "channel_study_horizon", "channel_release_time",
 )
 _NONNEGATIVE = (
     "human_damping", "human_tremor_std", "gamma_master_cross", "wheel_friction", "yaw_damping",
     "firm_rolling_resistance", "loose_rolling_resistance", "patch_jitter",
     "slave_stiffness_gain", "force_feedback_gain", "encoder_speed_noise",
-    "device_velocity_noise", "init_jitter", "ridge", "channel_energy_tolerance",
+    "device_velocity_noise", "init_jitter", "ridge", "channel_energy_tolerance", "manoeuvre_lead",
 )
 
 
@@ -567,7 +651,7 @@ def _validate(cfg: TeleopConfig) -> None:
         raise ConfigError("drive_load_fraction", f"must lie in (0, 1], got {cfg.drive_load_fraction!r}")
     if not 0.0 <= cfg.soil_strength_jitter < 1.0:
         raise ConfigError("soil_strength_jitter", f"must lie in [0, 1), got {cfg.soil_strength_jitter!r}")
-    for name in ("substeps", "n_mfs", "epochs", "n_inputs_fuzzy", "seed"):
+    for name in ("substeps", "n_mfs", "epochs", "n_inputs_fuzzy", "seed", "target_polyorder"):
         value = getattr(cfg, name)
         if isinstance(value, bool) or not isinstance(value, int | np.integer):
             raise ConfigError(name, f"must be an integer, got {value!r}")
@@ -618,6 +702,41 @@ def _validate(cfg: TeleopConfig) -> None:
             f"({cfg.traction_stiffness_rate():.4g} 1/s; step x rate = {stiffness:.3g} > 2.5): "
             "increase substeps"))
     _channel(cfg)
+    _manoeuvres(cfg)
+
+
+def _manoeuvres(cfg):
+    if cfg.training_target not in TRAINING_TARGETS:
+        raise ConfigError("training_target", f"must be one of {TRAINING_TARGETS}, got {cfg.training_target!r}")
+    if cfg.target_polyorder < 1:
+        raise ConfigError("target_polyorder", f"must be >= 1 (a derivative is needed), got {cfg.target_polyorder}")
+    try:
+        levels = np.asarray(cfg.manoeuvre_levels, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("manoeuvre_levels", "expected rows (q_R, q_L) of numbers") from None
+    if levels.ndim != 2 or levels.shape[1] != 2 or levels.shape[0] < 1 or not np.all(np.isfinite(levels)):
+        raise ConfigError("manoeuvre_levels", f"expected at least one finite row (q_R, q_L), got {cfg.manoeuvre_levels!r}")
+    if np.max(np.abs(levels)) > cfg.master_workspace:
+        raise ConfigError("manoeuvre_levels", f"device positions up to {np.max(np.abs(levels)):g} m leave the "
+                          f"workspace +-{cfg.master_workspace:g} m")
+    steps = np.abs(np.diff(np.vstack([np.zeros((1, 2)), levels]), axis=0)).max(axis=1)
+    if np.any(steps == 0.0):
+        raise ConfigError("manoeuvre_levels", "every manoeuvre must change the command (consecutive rows differ, "
+                          "the first differs from rest)")
+    if cfg.manoeuvre_ramp >= cfg.manoeuvre_hold:
+        raise ConfigError("manoeuvre_ramp", f"the ramp ({cfg.manoeuvre_ramp:g} s) must be shorter than the hold "
+                          f"({cfg.manoeuvre_hold:g} s)")
+    horizon = cfg.manoeuvre_horizon
+    if abs(round(horizon / cfg.control_period) * cfg.control_period - horizon) > 1e-9:
+        raise ConfigError("manoeuvre_hold", f"the manoeuvre horizon {horizon:g} s must be a whole multiple of the "
+                          f"control period {cfg.control_period:g} s")
+    try:
+        fractions = np.asarray(cfg.learning_fractions, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("learning_fractions", f"expected fractions in (0, 1], got {cfg.learning_fractions!r}") from None
+    if fractions.ndim != 1 or fractions.size < 1 or not np.all((fractions > 0) & (fractions <= 1)) \
+            or np.any(np.diff(fractions) <= 0):
+        raise ConfigError("learning_fractions", f"expected increasing fractions in (0, 1], got {cfg.learning_fractions!r}")
 
 
 def _channel(cfg):

@@ -59,6 +59,8 @@ __all__ = [
     "random_terrain",
     "WaypointCommand",
     "random_command",
+    "Manoeuvre",
+    "manoeuvre_command",
     "slip_ratio",
     "traction_force",
     "TeleopPlant",
@@ -302,6 +304,72 @@ def random_command(cfg: TeleopConfig, rng: np.random.Generator, horizon=None) ->
         t += rng.uniform(*cfg.training_hold)
         rows.append((t, q_r, q_l))
     return WaypointCommand(rows)
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """One manoeuvre of the scripted command (:func:`manoeuvre_command`).
+
+    Attributes
+    ----------
+    index : int
+    kind : str
+        ``"start"`` (from rest), ``"speed"`` (both wheels change equally), ``"turn"`` (the
+        wheels change differently) or ``"stop"`` (to rest).
+    start, end : float
+        Start of the step (s) and start of the next manoeuvre (s): the settling window.
+    step : tuple of float
+        Change of the commanded wheel speed ``-Gamma Delta q_h`` per wheel (rad/s), (R, L).
+    """
+
+    index: int
+    kind: str
+    start: float
+    end: float
+    step: tuple
+
+    @property
+    def step_size(self) -> float:
+        """Largest |change of the commanded wheel speed| over the two wheels (rad/s)."""
+        return max(abs(self.step[0]), abs(self.step[1]))
+
+
+def manoeuvre_command(cfg: TeleopConfig):
+    """The scripted manoeuvre command: rest, then steps in speed and turns with holds.
+
+    The device position rests at 0 for ``cfg.manoeuvre_lead`` s, then visits
+    ``cfg.manoeuvre_levels`` in order: each change ramps (half cosine) in
+    ``cfg.manoeuvre_ramp`` s and holds until ``cfg.manoeuvre_hold`` s after its start.
+
+    Returns
+    -------
+    command : WaypointCommand
+    manoeuvres : tuple of Manoeuvre
+    """
+    rows = [(0.0, 0.0, 0.0)]
+    if cfg.manoeuvre_lead > 0:
+        rows.append((float(cfg.manoeuvre_lead), 0.0, 0.0))
+    t = float(cfg.manoeuvre_lead)
+    previous = (0.0, 0.0)
+    out = []
+    for k, (q_r, q_l) in enumerate(cfg.manoeuvre_levels):
+        q_r, q_l = float(q_r), float(q_l)
+        d_r, d_l = q_r - previous[0], q_l - previous[1]
+        if previous == (0.0, 0.0):
+            kind = "start"
+        elif q_r == 0.0 and q_l == 0.0:
+            kind = "stop"
+        elif math.isclose(d_r, d_l, abs_tol=1e-12):
+            kind = "speed"
+        else:
+            kind = "turn"
+        out.append(Manoeuvre(k, kind, t, t + float(cfg.manoeuvre_hold),
+                             (-cfg.gamma * d_r, -cfg.gamma * d_l)))
+        rows.append((t + cfg.manoeuvre_ramp, q_r, q_l))
+        t += float(cfg.manoeuvre_hold)
+        rows.append((t, q_r, q_l))
+        previous = (q_r, q_l)
+    return WaypointCommand(rows), tuple(out)
 
 
 def slip_ratio(wheel_speed, ground_speed, wheel_radius, speed_floor):

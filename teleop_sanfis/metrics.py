@@ -7,9 +7,15 @@ Error signals (:data:`QUANTITIES`, :func:`error_signals`, :func:`error_statistic
     ``theta_dot``; ``q_m - q_h``, ``qd_m - qd_h``, ``qdd_m - qdd_h`` (master vs the
     operator's intent); ``e_s``, ``Theta_s``, ``dTheta_s/dt`` (slave vs the
     unlimited-workspace command).
-Convergence time (:func:`convergence_time`)
+Convergence time (:func:`convergence_time`), the paper's reading
     Table 1 and the claim "within 15 s": simulated seconds after which the trailing moving
-    RMS of ``Theta_s`` stays ``<= band`` on both wheels to the end of the test.
+    RMS of ``Theta_s`` stays ``<= band`` on both wheels to the end of the test. Degenerate on
+    the test command, which moves until 38 s: the time is set by the scenario's end.
+Settling per manoeuvre (:func:`settling_time`, :func:`manoeuvre_settling`)
+    On the scripted manoeuvre command (:func:`teleop_sanfis.dynamics.manoeuvre_command`): per
+    manoeuvre, the time from its start until ``|Theta_s|`` stays within ``band x`` its step
+    size on both wheels until the next manoeuvre; for a first-order response
+    ``e(t) = e^{-t/tau}`` to a unit step it is ``-tau ln(band)``.
 Passivity (:func:`passivity_report`)
     The integrals (5) of master and slave, the coupled supply, the sampled passivity
     observer of (5) and (7), and the physical ports (:mod:`teleop_sanfis.passivity`).
@@ -35,6 +41,9 @@ __all__ = [
     "convergence_time",
     "moving_rms",
     "convergence_window_samples",
+    "settling_time",
+    "manoeuvre_settling",
+    "settling_window_samples",
     "passivity_report",
     "confidence_interval",
 ]
@@ -126,6 +135,94 @@ def convergence_time(t, error, band, window=1):
         return float(t[0])
     last = outside[-1]
     return None if last == t.size - 1 else float(t[last + 1])
+
+
+def settling_time(t, error, band, *, start=None, end=None, window=1):
+    """Settling time: seconds from ``start`` until the moving RMS of ``error`` stays ``<= band``
+    in every channel up to (not including) ``end``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, increasing.
+    error : array_like, shape (n,) or (n, channels)
+    band : float
+        Positive absolute band (same unit as ``error``).
+    start, end : float, optional
+        Window ``start <= t < end`` (default: all samples). The moving RMS restarts at
+        ``start``.
+    window : int, optional
+        Trailing window of the moving RMS in samples (1 = ``|error|``).
+
+    Returns
+    -------
+    float or None
+        ``t_settle - start`` where ``t_settle`` is the first sample of the final in-band
+        stretch (0 if always inside); None if the last sample of the window lies outside
+        (not settled). For ``e(t) = e^{-t/tau}`` on a fine grid this is ``-tau ln(band)``
+        rounded up to the grid.
+
+    Raises
+    ------
+    ValueError
+        If the window holds no sample, or for the reasons of :func:`convergence_time`.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(f"t must be a non-empty 1-D array, got shape {t.shape}")
+    start = float(t[0]) if start is None else float(start)
+    end = np.inf if end is None else float(end)
+    if not end > start:
+        raise ValueError(f"end must be after start, got start={start!r}, end={end!r}")
+    inside = (t >= start - 1e-9) & (t < end - 1e-9)
+    if not np.any(inside):
+        raise ValueError(f"no sample of t lies in the window [{start:g}, {end:g})")
+    error = np.asarray(error, dtype=float)
+    if error.shape[0] != t.size:
+        raise ValueError(f"error must have {t.size} rows (one per sample of t), got shape {error.shape}")
+    settled = convergence_time(t[inside], error[inside], band, window)
+    return None if settled is None else max(settled - start, 0.0)
+
+
+def manoeuvre_settling(t, error, manoeuvres, band_rel, window=1):
+    """Settling time of every manoeuvre of the scripted command.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+    error : array_like, shape (n, 2)
+        ``Theta_s`` of the run (right, left).
+    manoeuvres : sequence of teleop_sanfis.dynamics.Manoeuvre
+    band_rel : float
+        Band as a fraction of each manoeuvre's step size (positive).
+    window : int, optional
+        Moving-RMS window in samples.
+
+    Returns
+    -------
+    list of dict
+        Per manoeuvre: ``index``, ``kind``, ``start_s``, ``step_rad_s`` (step size), ``band_rad_s``,
+        ``settling_s`` (None if not settled within its hold), ``settled``, ``peak_rad_s``
+        (largest ``|Theta_s|`` in the window).
+    """
+    if not band_rel > 0:
+        raise ValueError(f"band_rel must be positive, got {band_rel!r}")
+    t = np.asarray(t, dtype=float)
+    error = np.asarray(error, dtype=float)
+    out = []
+    for m in manoeuvres:
+        band = band_rel * m.step_size
+        value = settling_time(t, error, band, start=m.start, end=m.end, window=window)
+        inside = (t >= m.start - 1e-9) & (t < m.end - 1e-9)
+        out.append({"index": m.index, "kind": m.kind, "start_s": m.start, "step_rad_s": m.step_size,
+                    "band_rad_s": band, "settling_s": value, "settled": value is not None,
+                    "peak_rad_s": float(np.max(np.abs(error[inside])))})
+    return out
+
+
+def settling_window_samples(cfg):
+    """``cfg.settling_window`` in control periods (at least 1)."""
+    return max(1, int(round(cfg.settling_window / cfg.control_period)))
 
 
 def moving_rms(signal, window):

@@ -15,6 +15,16 @@ The experiment (one Monte Carlo seed, :func:`run_seed`)
        fuzzy term of (17), and the accumulated error ``e_s`` of (9) is formed with the
        method's quadrature rule (:mod:`teleop_sanfis.controller`). Each test run is reduced
        to the measures of :mod:`teleop_sanfis.metrics`.
+    5. *Manoeuvres* (``manoeuvres=True``): every method on the scripted manoeuvre command
+       (:func:`teleop_sanfis.dynamics.manoeuvre_command`) with its own noise realization, shared
+       by the methods; ``Theta_s`` is kept and reduced to the settling time of every manoeuvre
+       (:func:`teleop_sanfis.metrics.manoeuvre_settling`).
+    6. *Learning curves* (``learning=True``): the held-out error of each compensator -- RMSE of
+       its output against the simulator's wheel load ``r F`` along the uncompensated test run
+       (another command than the training run's) -- after every epoch, and after training on
+       the first ``cfg.learning_fractions`` of each wheel's training series; and the same error
+       of the final fit along the uncompensated manoeuvre run, whose 0.2 s steps command about
+       2.5 times the accelerations of the training command (extrapolation).
 
 :func:`monte_carlo` repeats this for seeds ``0 .. n - 1`` and keeps the runs of seed 0 for
 the figures.
@@ -30,8 +40,9 @@ import numpy as np
 from . import dynamics
 from .config import TeleopConfig
 from .controller import METHODS, FuzzyCompensator, TeleopController, TeleopRun, draw_noise, simulate
-from .metrics import convergence_time, convergence_window_samples, error_statistics, passivity_report
-from .training import train_compensator, training_data, training_series
+from .metrics import (convergence_time, convergence_window_samples, error_statistics, manoeuvre_settling,
+                      passivity_report, settling_window_samples)
+from .training import target_quality, train_compensator, training_data, training_series
 
 __all__ = [
     "SeedResult",
@@ -55,10 +66,17 @@ class SeedResult:
     runs: dict = field(default_factory=dict)
     training_run: TeleopRun | None = None
     training_results: dict = field(default_factory=dict)
+    manoeuvre_t: np.ndarray | None = None       # sample times of the manoeuvre runs
+    manoeuvre_error: dict = field(default_factory=dict)   # method -> Theta_s (n, 2) of the manoeuvre run
+    settling: dict = field(default_factory=dict)          # method -> manoeuvre_settling at cfg.settling_band
+    learning: dict = field(default_factory=dict)          # method -> held-out RMSE per epoch and per fraction
+    target_quality: dict = field(default_factory=dict)    # training target -> signal-to-noise (training run)
+    manoeuvre_runs: dict = field(default_factory=dict)    # method -> manoeuvre TeleopRun (if keep_runs)
 
 
 def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS"), epochs=None,
-             keep_runs=False) -> SeedResult:
+             keep_runs=False, manoeuvres=True, learning=False,
+             learning_methods=("ANFIS", "SANFIS")) -> SeedResult:
     """One Monte Carlo seed of the experiment (module docstring).
 
     Parameters
@@ -72,6 +90,12 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
         Overrides ``cfg.epochs``.
     keep_runs : bool, optional
         Keep the test runs (for figures) and the training run.
+    manoeuvres : bool, optional
+        Also run every method on the scripted manoeuvre command (step 5).
+    learning : bool, optional
+        Also compute the learning curves (step 6; needs ``manoeuvres``).
+    learning_methods : sequence of str, optional
+        The methods whose learning curves are computed (each costs about one more training).
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
@@ -79,7 +103,8 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
     if unknown or not methods:
         raise ValueError(f"methods must be a non-empty selection of {tuple(METHODS)}, got {methods!r}")
     root = np.random.default_rng([cfg.seed, int(seed)])
-    rng_terrain, rng_command, rng_train_noise, rng_test_noise, rng_init = root.spawn(5)
+    # the sixth child stream is new; the first five are the same as with spawn(5)
+    rng_terrain, rng_command, rng_train_noise, rng_test_noise, rng_init, rng_manoeuvre = root.spawn(6)
     terrain = dynamics.random_terrain(cfg, rng_terrain)
     n_train = int(round(cfg.training_horizon / cfg.control_period))
     n_test = int(round(cfg.test_horizon / cfg.control_period))
@@ -96,6 +121,26 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
                                 horizon=cfg.training_horizon, method="training")
         data = training_data(training_run, cfg)
     init_seed = int(rng_init.integers(2**63 - 1))
+    if learning and not manoeuvres:
+        raise ValueError("learning=True needs manoeuvres=True (the extrapolation error is scored on the manoeuvre run)")
+    man_command = man_schedule = man_noise = None
+    validation = extrapolation = None
+    quality = {}
+    if manoeuvres:
+        man_command, man_schedule = dynamics.manoeuvre_command(cfg)
+        man_noise = draw_noise(cfg, int(round(cfg.manoeuvre_horizon / cfg.control_period)), rng_manoeuvre)
+    man_runs, test_runs = {}, {}
+    learners = tuple(m for m in methods if m in learning_methods and METHODS[m].compensated) if learning else ()
+    if learners:
+        # held-out data: features and the true wheel load along the uncompensated test and manoeuvre runs
+        test_runs["baseline"] = simulate(cfg, terrain, test_command, TeleopController(cfg), test_noise,
+                                         method="baseline")
+        man_runs["baseline"] = simulate(cfg, terrain, man_command, TeleopController(cfg), man_noise,
+                                        horizon=cfg.manoeuvre_horizon, method="baseline")
+        validation, extrapolation = (_held_out(test_runs["baseline"], cfg), _held_out(man_runs["baseline"], cfg))
+    if needs_training:
+        quality = target_quality(training_run, cfg)
+    learn = {}
 
     statistics, convergence, training, passive, sim_seconds, runs, trained = {}, {}, {}, {}, {}, {}, {}
     for name in methods:
@@ -104,7 +149,8 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
         if spec.compensated:
             # the same initial jitter for every method of a seed: only the rule differs
             result = train_compensator(*data, cfg, spec.error_rule, init_seed, epochs=epochs,
-                                       series=training_series(data[0].shape[0]))
+                                       series=training_series(data[0].shape[0]),
+                                       validation=validation if name in learners else None)
             trained[name] = result
             compensator = FuzzyCompensator(result.model, cfg.torque_limit)
             prediction = result.model.predict(data[0])
@@ -116,8 +162,18 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
                               "epochs": int(result.train_rmse.size),
                               "final_rmse": float(np.sqrt(np.mean((data[1] - prediction) ** 2))),
                               "target_std": float(np.std(data[1]))}
+            if name in learners:
+                learn[name] = _learning_curve(data, cfg, spec.error_rule, init_seed, epochs, validation, result)
+                pred = result.model.predict(extrapolation[0])
+                learn[name]["manoeuvre_rmse"] = float(np.sqrt(np.mean((pred - extrapolation[1]) ** 2)))
+                learn[name]["manoeuvre_target_std"] = float(np.std(extrapolation[1]))
+                learn[name]["test_target_std"] = float(np.std(validation[1]))
         controller = TeleopController(cfg, spec.accumulator_rule, compensator)
-        run = simulate(cfg, terrain, test_command, controller, test_noise, method=name)
+        if manoeuvres:
+            if name not in man_runs:
+                man_runs[name] = simulate(cfg, terrain, man_command, controller, man_noise,
+                                          horizon=cfg.manoeuvre_horizon, method=name)
+        run = test_runs.get(name) or simulate(cfg, terrain, test_command, controller, test_noise, method=name)
         statistics[name] = error_statistics(run, cfg)
         convergence[name] = convergence_time(run.t, run.big_theta_s, cfg.convergence_band,
                                              convergence_window_samples(cfg))
@@ -125,10 +181,47 @@ def run_seed(cfg: TeleopConfig, seed: int, methods=("baseline", "ANFIS", "SANFIS
         sim_seconds[name] = run.simulation_seconds
         if keep_runs:
             runs[name] = run
+    man_t = None
+    man_error, settling = {}, {}
+    if manoeuvres:
+        man_t = next(iter(man_runs.values())).t
+        for name in methods:
+            man_error[name] = man_runs[name].big_theta_s.copy()
+            settling[name] = manoeuvre_settling(man_t, man_error[name], man_schedule, cfg.settling_band,
+                                                settling_window_samples(cfg))
     return SeedResult(seed=int(seed), terrain=terrain, statistics=statistics, convergence=convergence,
                       training=training, passivity=passive, simulation_seconds=sim_seconds,
                       runs=runs, training_run=training_run if keep_runs else None,
-                      training_results=trained if keep_runs else {})
+                      training_results=trained if keep_runs else {}, manoeuvre_t=man_t,
+                      manoeuvre_error=man_error, settling=settling, learning=learn, target_quality=quality,
+                      manoeuvre_runs={m: man_runs[m] for m in methods if m in man_runs} if keep_runs else {})
+
+
+def _held_out(run, cfg):
+    """Features of both wheels and the true wheel load ``r F`` of a run (rows as in training_data)."""
+    return (np.concatenate([run.features[:, 0, :], run.features[:, 1, :]]),
+            cfg.wheel_radius * np.concatenate([run.traction[:, 0], run.traction[:, 1]]))
+
+
+def _learning_curve(data, cfg, error_rule, init_seed, epochs, validation, full):
+    """Held-out RMSE per epoch (from the full fit) and after training on the first fractions of
+    each wheel's series (each fit with the same initial jitter; the selected epoch's score)."""
+    X, y = data
+    half = X.shape[0] // 2
+    by_fraction = []
+    for fraction in cfg.learning_fractions:
+        if fraction == 1.0:
+            result = full
+        else:
+            m = max(2, int(round(fraction * half)))
+            rows = np.r_[0:m, half:half + m]
+            result = train_compensator(X[rows], y[rows], cfg, error_rule, init_seed, epochs=epochs,
+                                       series=training_series(2 * m), validation=validation)
+        selected = int(np.argmin(result.train_weighted_rmse))
+        by_fraction.append(float(result.validation_rmse[selected]))
+    return {"epoch_validation_rmse": [float(v) for v in full.validation_rmse],
+            "fractions": [float(f) for f in cfg.learning_fractions],
+            "fraction_validation_rmse": by_fraction}
 
 
 @dataclass
@@ -152,7 +245,7 @@ class MonteCarloResult:
 
 
 def monte_carlo(cfg: TeleopConfig, n_seeds: int, methods=("baseline", "ANFIS", "SANFIS"),
-                epochs=None, progress=None) -> MonteCarloResult:
+                epochs=None, progress=None, manoeuvres=True, learning=False) -> MonteCarloResult:
     """Run :func:`run_seed` for seeds ``0 .. n_seeds - 1`` (runs of seed 0 kept).
 
     Parameters
@@ -165,13 +258,16 @@ def monte_carlo(cfg: TeleopConfig, n_seeds: int, methods=("baseline", "ANFIS", "
         Overrides ``cfg.epochs``.
     progress : callable, optional
         Called with each finished :class:`SeedResult`.
+    manoeuvres, learning : bool, optional
+        See :func:`run_seed`.
     """
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int | np.integer) or n_seeds < 1:
         raise ValueError(f"n_seeds must be a positive integer, got {n_seeds!r}")
     start = time.perf_counter()
     seeds = []
     for k in range(int(n_seeds)):
-        result = run_seed(cfg, k, methods, epochs=epochs, keep_runs=(k == 0))
+        result = run_seed(cfg, k, methods, epochs=epochs, keep_runs=(k == 0), manoeuvres=manoeuvres,
+                          learning=learning)
         seeds.append(result)
         if progress is not None:
             progress(result)

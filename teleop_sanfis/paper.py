@@ -37,6 +37,9 @@ CRITERIA = {
     "response_rel": (0.01, "a quantity whose RMS changes by less than 1 % between no compensation and ANFIS "
                            "does not respond to the compensator"),
     "ratio_rel_tol": (0.5, "a ratio within 50 % of the printed factor counts as reached"),
+    "settling_resolution_periods": (1.0, "settling times lie on the grid of control periods, so a difference of two "
+                                         "of them (or of their means) is uncertain by one period: the paired interval "
+                                         "is widened by one control period on each side"),
 }
 
 
@@ -59,6 +62,19 @@ def _claims():
     out.append(PaperClaim("conv15", "teleop:conv15", "with SANFIS all trajectories converge within 15 s",
                           f"within {PAPER_TABLES['conv15']:g} s", PAPER_TABLES["conv15"],
                           "convergence time of every SANFIS trajectory, s", "Section 5"))
+    # the same convergence claims judged on settling per manoeuvre (separate rows, issue 12)
+    for name, (lo, hi) in PAPER_TABLES["table1"].items():
+        out.append(PaperClaim(f"table1:{name}:settling", "teleop:table1",
+                              f"{name} convergence time {lo:g}-{hi:g} s (read as settling per manoeuvre)",
+                              f"{lo:g}-{hi:g} s", (lo + hi) / 2,
+                              "mean settling time of Theta_s over the scripted manoeuvres, s", "Table 1"))
+    out.append(PaperClaim("table1:order:settling", "teleop:table1",
+                          "SANFIS converges faster than ANFIS (read as settling per manoeuvre)", "SANFIS faster", None,
+                          "SANFIS minus ANFIS mean settling time over the manoeuvres, s", "Table 1"))
+    out.append(PaperClaim("conv15:settling", "teleop:conv15",
+                          "with SANFIS all trajectories converge within 15 s (read as settling per manoeuvre)",
+                          f"within {PAPER_TABLES['conv15']:g} s", PAPER_TABLES["conv15"],
+                          "slowest settling time of any SANFIS manoeuvre, every manoeuvre settled, s", "Section 5"))
     out.append(PaperClaim(
         "passivity", "teleop:passivity",
         "the coordination (4)-(6) makes the master/slave teleoperator passive "

@@ -8,6 +8,15 @@ Tables 2-4 (:func:`error_tables`)
     Per quantity of :data:`teleop_sanfis.metrics.QUANTITIES` and method: 95 % intervals of the
     signed mean and of the RMS over the seeds, the paper's printed value, and the paired
     differences SANFIS - ANFIS.
+Settling per manoeuvre (:func:`settling_summary`)
+    Per method: the seeds' mean settling time over the manoeuvres (an unsettled manoeuvre is
+    censored at its hold), the fraction settled, the longest settling time, per manoeuvre the
+    mean over seeds; the paired differences SANFIS - ANFIS and ANFIS - baseline with the
+    smallest difference detectable at 80 % power. Any band (default ``cfg.settling_band``) is
+    recomputed from the kept ``Theta_s`` of the manoeuvre runs.
+Learning curves (:func:`learning_summary`) and the training target (:func:`target_summary`)
+    Held-out compensator RMSE per epoch and per fraction of the training data, intervals over
+    seeds; the signal-to-noise of each training target.
 Presentation
     :func:`table1_frame`, :func:`error_table_frame`, :func:`verdict_frame`,
     :func:`passivity_frame` turn the results payload (:func:`teleop_sanfis.results.results_payload`)
@@ -19,8 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from repro_core.stats import minimal_detectable_difference
+
+from . import dynamics
 from .controller import METHODS
-from .metrics import QUANTITIES, confidence_interval
+from .metrics import QUANTITIES, confidence_interval, manoeuvre_settling, settling_window_samples
 from .montecarlo import MonteCarloResult
 from .paper import PAPER_TABLES
 
@@ -32,6 +44,11 @@ __all__ = [
     "verdict_frame",
     "passivity_frame",
     "headline",
+    "settling_summary",
+    "learning_summary",
+    "target_summary",
+    "settling_frame",
+    "format_interval",
 ]
 
 
@@ -80,6 +97,137 @@ def error_tables(mc: MonteCarloResult):
                     confidence_interval(diff)
         tables[table][key] = entry
     return tables
+
+
+def _power(diff):
+    """The paired interval with the smallest difference detectable at 80 % power (two-sided 5 %)."""
+    ci = confidence_interval(diff)
+    std, n = ci.get("std"), ci.get("n")
+    ci["mdd"] = (minimal_detectable_difference(float(std), int(n))
+                 if std is not None and n is not None and n >= 2 and np.isfinite(std) else None)
+    return ci
+
+
+def settling_summary(mc: MonteCarloResult, band=None, methods=None):
+    """Settling per manoeuvre over manoeuvres and seeds (module docstring).
+
+    Parameters
+    ----------
+    mc : MonteCarloResult
+        Run with ``manoeuvres=True``.
+    band : float, optional
+        Band as a fraction of the step size (default ``mc.cfg.settling_band``).
+    methods : sequence of str, optional
+        Default: every method of ``mc``.
+
+    Returns
+    -------
+    dict
+        ``band``, ``censor_s`` (the hold), ``manoeuvres`` (index, kind, step size), ``methods``
+        (per method: ``mean_settling_s``, ``max_settling_s`` intervals over seeds,
+        ``settled_fraction``, ``all_settled``, ``longest_s``, ``per_manoeuvre_s`` means),
+        ``differences`` (``SANFIS_minus_ANFIS``, ``ANFIS_minus_baseline``: paired intervals with
+        ``mdd``), ``per_seed``.
+    """
+    cfg = mc.cfg
+    band = cfg.settling_band if band is None else float(band)
+    if not band > 0:
+        raise ValueError(f"band must be positive, got {band!r}")
+    methods = mc.methods if methods is None else tuple(methods)
+    if any(s.manoeuvre_t is None for s in mc.seeds):
+        raise ValueError("mc: the Monte Carlo was run without manoeuvres (monte_carlo(..., manoeuvres=True))")
+    _, schedule = dynamics.manoeuvre_command(cfg)
+    window = settling_window_samples(cfg)
+    censor = float(cfg.manoeuvre_hold)
+    table = {}   # method -> (n_seeds, n_manoeuvres) settling times, NaN = not settled
+    for method in methods:
+        rows = []
+        for s in mc.seeds:
+            per = manoeuvre_settling(s.manoeuvre_t, s.manoeuvre_error[method], schedule, band, window)
+            rows.append([np.nan if r["settling_s"] is None else r["settling_s"] for r in per])
+        table[method] = np.array(rows, dtype=float)
+    out = {"band": band, "censor_s": censor, "window_samples": window, "control_period_s": float(cfg.control_period),
+           "manoeuvres": [{"index": m.index, "kind": m.kind, "step_rad_s": m.step_size, "start_s": m.start}
+                          for m in schedule],
+           "methods": {}, "differences": {}, "per_seed": {}}
+    censored = {}
+    for method, values in table.items():
+        c = np.where(np.isfinite(values), values, censor)
+        censored[method] = c
+        out["methods"][method] = {
+            "mean_settling_s": confidence_interval(c.mean(axis=1)),
+            "max_settling_s": confidence_interval(c.max(axis=1)),
+            "settled_fraction": float(np.mean(np.isfinite(values))),
+            "all_settled": bool(np.all(np.isfinite(values))),
+            "longest_s": float(np.nanmax(values)) if np.any(np.isfinite(values)) else None,
+            "per_manoeuvre_s": [confidence_interval(c[:, k]) for k in range(c.shape[1])],
+        }
+        out["per_seed"][method] = [[None if not np.isfinite(v) else float(v) for v in row] for row in values]
+    pairs = (("SANFIS_minus_ANFIS", "SANFIS", "ANFIS"), ("ANFIS_minus_baseline", "ANFIS", "baseline"))
+    for key, a, b in pairs:
+        if a in censored and b in censored:
+            out["differences"][key] = _power(censored[a].mean(axis=1) - censored[b].mean(axis=1))
+    return out
+
+
+def learning_summary(mc: MonteCarloResult, methods=("ANFIS", "SANFIS")):
+    """Learning curves over seeds: held-out RMSE (N m) per epoch and per fraction of the data.
+
+    Returns
+    -------
+    dict
+        ``epochs`` (1..E), ``fractions``, per method ``per_epoch`` and ``per_fraction`` (intervals),
+        ``manoeuvre_rmse`` (the final fit on the manoeuvre run), ``test_target_std``,
+        ``manoeuvre_target_std``; ``SANFIS_minus_ANFIS`` at the last epoch with the full data.
+    """
+    if any(not s.learning for s in mc.seeds):
+        raise ValueError("mc: the Monte Carlo was run without learning curves (monte_carlo(..., learning=True))")
+    methods = [m for m in methods if m in mc.seeds[0].learning]
+    first = mc.seeds[0].learning[methods[0]]
+    out = {"epochs": list(range(1, len(first["epoch_validation_rmse"]) + 1)), "fractions": first["fractions"],
+           "methods": {}}
+    final = {}
+    for method in methods:
+        epochs = np.array([s.learning[method]["epoch_validation_rmse"] for s in mc.seeds])
+        fractions = np.array([s.learning[method]["fraction_validation_rmse"] for s in mc.seeds])
+        final[method] = fractions[:, -1]
+        out["methods"][method] = {
+            "per_epoch": [confidence_interval(epochs[:, k]) for k in range(epochs.shape[1])],
+            "per_fraction": [confidence_interval(fractions[:, k]) for k in range(fractions.shape[1])],
+            "epoch_improvement_fraction": confidence_interval(1.0 - epochs[:, -1] / epochs[:, 0]),
+            "manoeuvre_rmse": confidence_interval([s.learning[method]["manoeuvre_rmse"] for s in mc.seeds]),
+        }
+    out["test_target_std"] = confidence_interval([s.learning[methods[0]]["test_target_std"] for s in mc.seeds])
+    out["manoeuvre_target_std"] = confidence_interval(
+        [s.learning[methods[0]]["manoeuvre_target_std"] for s in mc.seeds])
+    if "ANFIS" in final and "SANFIS" in final:
+        out["SANFIS_minus_ANFIS"] = _power(final["SANFIS"] - final["ANFIS"])
+    return out
+
+
+def target_summary(mc: MonteCarloResult):
+    """Signal-to-noise of every training target over the seeds' training runs (intervals)."""
+    targets = mc.seeds[0].target_quality
+    if not targets:
+        raise ValueError("mc: no training run (no compensated method)")
+    out = {"used": mc.cfg.training_target, "targets": {}}
+    for target in targets:
+        out["targets"][target] = {key: confidence_interval([s.target_quality[target][key] for s in mc.seeds])
+                                  for key in ("snr", "noise_std", "signal_std", "target_std")}
+    return out
+
+
+def settling_frame(settling):
+    """Settling summary (:func:`settling_summary`) as a DataFrame: one row per method."""
+    import pandas as pd
+
+    rows = []
+    for method, row in settling["methods"].items():
+        rows.append({"method": method,
+                     "mean settling over manoeuvres (s)": _fmt_ci(row["mean_settling_s"], 3),
+                     "slowest manoeuvre (s)": _fmt_ci(row["max_settling_s"], 3),
+                     "manoeuvres settled": f"{row['settled_fraction']:.0%}"})
+    return pd.DataFrame(rows).set_index("method")
 
 
 def table1_frame(payload):
@@ -171,6 +319,11 @@ def headline(payload):
         if method in t1:
             out[f"convergence time {method}, simulated s (paper {t1[method]['paper_s'][0]:g}-{t1[method]['paper_s'][1]:g})"] = \
                 _fmt_ci(t1[method]["convergence_time_s"], 3)
+    settling = payload.get("settling")
+    if settling is not None and "SANFIS_minus_ANFIS" in settling["differences"]:
+        d = settling["differences"]["SANFIS_minus_ANFIS"]
+        out[f"settling per manoeuvre, SANFIS - ANFIS, s (band {settling['band']:g} x step; MDD)"] = (
+            f"{_fmt_ci(d, 3)} ({'n/a' if d.get('mdd') is None else format(d['mdd'], '.3g')})")
     p = payload["passivity"].get("SANFIS") or next(iter(payload["passivity"].values()))
     out["smallest (5) slave / coupled supply, J (gamma = 0)"] = (
         f"{p['P5_s']['minimum_over_seeds']:.3g} / {p['P_coupled']['minimum_over_seeds']:.3g}")
@@ -178,6 +331,12 @@ def headline(payload):
 
 
 # ============================================================================ helpers
+
+def format_interval(ci, digits=4):
+    """``mean [low, high]`` of an interval dict (:func:`teleop_sanfis.metrics.confidence_interval`),
+    ``mean`` alone without bounds, ``"n/a"`` without a mean."""
+    return _fmt_ci(ci, digits)
+
 
 def _fmt_ci(ci, digits=4):
     if ci is None or ci.get("mean") is None:

@@ -6,12 +6,22 @@ Training data (:func:`training_data`)
     acceleration ``-Gamma qd_m,j`` and the other wheel's commanded acceleration (the master's
     "future point"; measured device signals,
     :meth:`~teleop_sanfis.controller.TeleopController.features`); the target is the wheel
-    load torque over the following period from the sampled wheel equation,
-    ``d_k = tau_s,k - b_w (w_k + w_{k+1}) / 2 - I_w (w_{k+1} - w_k) / h`` with the measured
-    (noisy) wheel speeds ``w``. Right-wheel samples then left-wheel samples, each in time
+    load torque from the wheel equation with the measured (noisy) wheel speeds ``w``; in its
+    ``"difference"`` form, over the following period,
+    ``d_k = tau_s,k - b_w (w_k + w_{k+1}) / 2 - I_w (w_{k+1} - w_k) / h``. Right-wheel samples then left-wheel samples, each in time
     order: two time series, labelled by :func:`training_series` (0 right, 1 left), so
     that a quadrature weighting restarts at the first left-wheel sample instead of
     running a Simpson panel across the join of the two series.
+Training target (``cfg.training_target``, :func:`target_quality`)
+    ``"difference"`` is the one-period difference above; its noise part is
+    ``I_w sqrt(2) sigma_w / h``, which dominates: on seed 0 of the default configuration its
+    signal-to-noise against ``r F`` is 1.65, that of ``"savgol"`` 21.2 (measured with
+    :func:`target_quality` on the 40 s training run). ``"savgol"`` (the default) replaces ``w`` and
+    ``dw/dt`` by a Savitzky-Golay fit (:func:`scipy.signal.savgol_filter`, centred window of
+    ``cfg.target_window`` s, order ``cfg.target_polyorder``) and smooths ``tau_s`` by the same
+    window: ``d_k = S[tau_s]_k - b_w S[w]_k - I_w S'[w]_k``. ``"oracle"`` is the simulator's
+    true wheel load ``r F_k`` (diagnostic). :func:`target_quality` measures each target
+    against ``r F``.
 Training (:func:`train_compensator`)
     One :class:`~teleop_sanfis.anfis.ANFIS` per method with the method's ``error_rule``
     (uniform = ANFIS, ``"simpson13"`` = SANFIS, Section 4.4, layers (18)-(23)), with the
@@ -27,34 +37,100 @@ from dataclasses import dataclass
 import numpy as np
 
 from .anfis import ANFIS
-from .config import TeleopConfig
+from .config import TRAINING_TARGETS, TeleopConfig
 from .controller import TeleopRun
 
 __all__ = [
     "training_data",
+    "true_load",
+    "target_quality",
     "training_series",
     "TrainingResult",
     "train_compensator",
 ]
 
 
-def training_data(run: TeleopRun, cfg: TeleopConfig):
+def _load(run: TeleopRun, cfg: TeleopConfig, target: str):
+    """Wheel load target per sample, shape (n - 1, 2)."""
+    w = run.omega_measured
+    h = cfg.control_period
+    if target == "difference":
+        return (run.tau_s[:-1] - cfg.wheel_friction * 0.5 * (w[:-1] + w[1:])
+                - cfg.wheel_inertia * (w[1:] - w[:-1]) / h)
+    if target == "oracle":
+        return cfg.wheel_radius * run.traction[:-1]
+    if target == "savgol":
+        from scipy.signal import savgol_filter
+
+        length = int(round(cfg.target_window / h)) | 1
+        if length <= cfg.target_polyorder or length > w.shape[0]:
+            raise ValueError(f"target_window: {cfg.target_window:g} s is {length} samples at h = {h:g} s; need more "
+                             f"than target_polyorder = {cfg.target_polyorder} and at most the run's {w.shape[0]}")
+        order = cfg.target_polyorder
+        speed = savgol_filter(w, length, order, axis=0, mode="interp")
+        accel = savgol_filter(w, length, order, deriv=1, delta=h, axis=0, mode="interp")
+        torque = savgol_filter(run.tau_s, length, order, axis=0, mode="interp")
+        return (torque - cfg.wheel_friction * speed - cfg.wheel_inertia * accel)[:-1]
+    raise ValueError(f"training_target must be one of {TRAINING_TARGETS}, got {target!r}")
+
+
+def training_data(run: TeleopRun, cfg: TeleopConfig, target=None):
     """Compensator training pairs from a run (module docstring).
+
+    Parameters
+    ----------
+    run : TeleopRun
+    cfg : TeleopConfig
+    target : str, optional
+        One of :data:`~teleop_sanfis.config.TRAINING_TARGETS` (default ``cfg.training_target``).
 
     Returns
     -------
     X : ndarray, shape (2 (n - 1), 3)
         Features, right-wheel samples first, each wheel in time order.
     y : ndarray, shape (2 (n - 1),)
-        Wheel load torque over the following period (N m).
+        Wheel load torque (N m): over the following period (``"difference"``) or at the sample.
     """
-    w = run.omega_measured
-    h = cfg.control_period
-    load = (run.tau_s[:-1] - cfg.wheel_friction * 0.5 * (w[:-1] + w[1:])
-            - cfg.wheel_inertia * (w[1:] - w[:-1]) / h)
+    load = _load(run, cfg, cfg.training_target if target is None else target)
     X = np.concatenate([run.features[:-1, 0, :], run.features[:-1, 1, :]])
     y = np.concatenate([load[:, 0], load[:, 1]])
     return X, y
+
+
+def true_load(run: TeleopRun, cfg: TeleopConfig, target=None):
+    """The simulator's wheel load ``r F`` aligned with :func:`training_data`'s rows.
+
+    For ``"difference"`` the mean of ``r F`` at the two ends of each period (the target
+    estimates the load over the period), otherwise ``r F`` at the sample.
+
+    Returns
+    -------
+    ndarray, shape (2 (n - 1),)
+    """
+    target = cfg.training_target if target is None else target
+    force = cfg.wheel_radius * run.traction
+    load = 0.5 * (force[:-1] + force[1:]) if target == "difference" else force[:-1]
+    return np.concatenate([load[:, 0], load[:, 1]])
+
+
+def target_quality(run: TeleopRun, cfg: TeleopConfig, targets=TRAINING_TARGETS):
+    """Signal-to-noise of each training target against the simulator's wheel load ``r F``.
+
+    Returns
+    -------
+    dict
+        Per target: ``signal_std`` (std of ``r F``, N m), ``noise_std`` (std of target minus
+        ``r F``), ``snr`` (their ratio; inf for a noise-free target), ``target_std``.
+    """
+    out = {}
+    for target in targets:
+        _, y = training_data(run, cfg, target)
+        truth = true_load(run, cfg, target)
+        noise = float(np.std(y - truth))
+        signal = float(np.std(truth))
+        out[target] = {"signal_std": signal, "noise_std": noise, "target_std": float(np.std(y)),
+                       "snr": signal / noise if noise > 0 else float("inf")}
+    return out
 
 
 def training_series(n_samples):
@@ -88,6 +164,8 @@ class TrainingResult:
         ``wall_seconds * epochs_to_converge / epochs`` (epochs take equal time).
     train_rmse, train_weighted_rmse : ndarray
         Per-epoch training errors.
+    validation_rmse : ndarray or None
+        Per-epoch RMSE on the validation data, if given.
     """
 
     model: ANFIS
@@ -96,10 +174,11 @@ class TrainingResult:
     wall_seconds_to_converge: float
     train_rmse: np.ndarray
     train_weighted_rmse: np.ndarray
+    validation_rmse: np.ndarray | None = None
 
 
 def train_compensator(X, y, cfg: TeleopConfig, error_rule, random_state,
-                      epochs=None, series=None) -> TrainingResult:
+                      epochs=None, series=None, validation=None) -> TrainingResult:
     """Train the compensator ANFIS with Jang's hybrid rule.
 
     Parameters
@@ -119,6 +198,9 @@ def train_compensator(X, y, cfg: TeleopConfig, error_rule, random_state,
         Overrides ``cfg.epochs``.
     series : array_like, optional
         Series labels of the rows (:func:`training_series`); None: one series.
+    validation : tuple (X_val, y_val), optional
+        Held-out data scored after every epoch (``TrainingResult.validation_rmse``); it does
+        not change the selected epoch.
 
     Returns
     -------
@@ -149,7 +231,7 @@ def train_compensator(X, y, cfg: TeleopConfig, error_rule, random_state,
     model = ANFIS(n_inputs=3, n_mfs=cfg.n_mfs, epochs=epochs, step_size=cfg.step_size, ridge=cfg.ridge,
                   error_rule=error_rule, init_jitter=cfg.init_jitter, random_state=random_state)
     start = time.perf_counter()
-    history = model.fit(X, y, series=series).history_
+    history = model.fit(X, y, series=series, validation=validation).history_
     elapsed = time.perf_counter() - start
     curve = history.train_weighted_rmse
     final = curve[history.selected_epoch]
@@ -159,4 +241,5 @@ def train_compensator(X, y, cfg: TeleopConfig, error_rule, random_state,
     converged = int(within[0]) + 1 if improvement > 0 else 1
     return TrainingResult(model=model, wall_seconds=elapsed, epochs_to_converge=converged,
                           wall_seconds_to_converge=elapsed * converged / curve.size,
-                          train_rmse=history.train_rmse, train_weighted_rmse=curve)
+                          train_rmse=history.train_rmse, train_weighted_rmse=curve,
+                          validation_rmse=history.validation_rmse)

@@ -24,6 +24,8 @@ __all__ = [
     "training_curves_figure",
     "monte_carlo_figure",
     "convergence_band_figure",
+    "settling_figure",
+    "learning_curve_figure",
 ]
 
 _WHEELS = ("right", "left")
@@ -278,3 +280,86 @@ def _wheel_grid(runs, method, cfg, reference, rows, *, figsize, column_title, ze
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     return fig, axes
+
+
+def _errorbar(ax, x, ci, **kwargs):
+    if ci is None or ci.get("mean") is None:
+        return
+    low = ci["low"] if ci.get("low") is not None else ci["mean"]
+    high = ci["high"] if ci.get("high") is not None else ci["mean"]
+    ax.errorbar([x], [ci["mean"]], yerr=[[ci["mean"] - low], [high - ci["mean"]]], capsize=3, **kwargs)
+
+
+def settling_figure(settling, manoeuvre_runs, cfg, methods=("baseline", "ANFIS", "SANFIS")):
+    """Settling per manoeuvre: (a) ``|Theta_s|`` of the right wheel along the manoeuvre run of one
+    seed with each manoeuvre's band; (b) mean settling time per manoeuvre over the seeds, 95 %
+    intervals, per method (an unsettled manoeuvre counts as its hold; the axis ends just above
+    the hold, dotted).
+
+    Parameters
+    ----------
+    settling : dict
+        :func:`teleop_sanfis.tables.settling_summary`.
+    manoeuvre_runs : dict
+        Method -> manoeuvre :class:`~teleop_sanfis.controller.TeleopRun` (one seed).
+    cfg : TeleopConfig
+    """
+    methods = [m for m in methods if m in settling["methods"]]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 3.8), gridspec_kw={"width_ratios": [1.6, 1]})
+    for method in methods:
+        run = manoeuvre_runs.get(method)
+        if run is not None:
+            ax1.plot(run.t, np.abs(run.big_theta_s[:, 0]), color=_COLORS.get(method), lw=0.8, label=method)
+    for m in settling["manoeuvres"]:
+        band = settling["band"] * m["step_rad_s"]
+        ax1.hlines(band, m["start_s"], m["start_s"] + settling["censor_s"], color="k", lw=0.8, ls="--")
+        ax1.axvline(m["start_s"], color="0.8", lw=0.6)
+    ax1.set(yscale="log", xlabel="t (s)", ylabel=r"$|\Theta_s|$ right wheel (rad/s)",
+            title=f"(a) manoeuvre run, seed 0; dashed: band {settling['band']:g} x step")
+    ax1.set_ylim(bottom=1e-3)
+    ax1.legend(fontsize=7)
+    width = 0.8 / max(len(methods), 1)
+    labels = [f"{m['index']}: {m['kind']}" for m in settling["manoeuvres"]]
+    for i, method in enumerate(methods):
+        for k, ci in enumerate(settling["methods"][method]["per_manoeuvre_s"]):
+            _errorbar(ax2, k + (i - (len(methods) - 1) / 2) * width, ci, fmt="o", ms=4, color=_COLORS.get(method),
+                      label=method if k == 0 else None)
+    ax2.set_xticks(range(len(labels)), labels, rotation=30, fontsize=7)
+    ax2.set(ylabel="settling time (s)", title="(b) per manoeuvre: mean, 95% interval")
+    ax2.axhline(settling["censor_s"], color="k", lw=0.8, ls=":")
+    ax2.set_ylim(0.0, 1.1 * settling["censor_s"])   # intervals clipped to the settling window
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def learning_curve_figure(learning):
+    """Held-out compensator error against training epochs (a) and against the amount of
+    training data (b), ANFIS vs SANFIS, mean and 95 % interval over the seeds; dotted: the std of
+    the held-out wheel load (the error of predicting its mean).
+
+    Parameters
+    ----------
+    learning : dict
+        :func:`teleop_sanfis.tables.learning_summary`.
+    """
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
+    epochs = np.asarray(learning["epochs"])
+    fractions = np.asarray(learning["fractions"])
+    for method, row in learning["methods"].items():
+        color = _COLORS.get(method)
+        for ax, x, cis in ((ax1, epochs, row["per_epoch"]), (ax2, fractions, row["per_fraction"])):
+            mean = np.array([c["mean"] for c in cis], dtype=float)
+            low = np.array([np.nan if c["low"] is None else c["low"] for c in cis], dtype=float)
+            high = np.array([np.nan if c["high"] is None else c["high"] for c in cis], dtype=float)
+            ax.plot(x, mean, color=color, marker="." if ax is ax2 else None, label=method)
+            ax.fill_between(x, low, high, color=color, alpha=0.15)
+    for ax in (ax1, ax2):
+        std = learning["test_target_std"]["mean"]
+        ax.axhline(std, color="k", lw=0.8, ls=":", label="std of the held-out load")
+        ax.set_ylabel("held-out RMSE vs r F (N m)")
+        ax.legend(fontsize=7)
+    ax1.set(xlabel="epoch", title="(a) against hybrid-learning epochs (all data)")
+    ax2.set(xlabel="fraction of the training run", xscale="log", title="(b) against the amount of training data")
+    fig.tight_layout()
+    return fig

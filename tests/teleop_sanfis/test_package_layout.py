@@ -16,8 +16,8 @@ MODULES = sorted(".".join(p.relative_to(PACKAGE).with_suffix("").parts) for p in
 
 def test_the_package_has_the_modules_of_its_concepts():
     expected = {"anfis", "channel", "claims", "config", "controller", "dynamics", "metrics", "montecarlo", "paper",
-                "passivity", "quadrature", "results", "studies", "tables", "training", "validation",
-                "figures.teleop", "figures.schematics"}
+                "passivity", "quadrature", "results", "sensitivity", "studies", "tables", "training",
+                "validation", "figures.teleop", "figures.schematics"}
     assert set(MODULES) == expected
 
 
@@ -33,7 +33,7 @@ def test_every_module_has_a_docstring_and_exports_only_public_names_it_defines(n
 def test_no_module_uses_a_private_name_of_another_module(name):
     tree = ast.parse((PACKAGE / Path(*name.split("."))).with_suffix(".py").read_text())
     modules = {"channel", "dynamics", "passivity", "quadrature", "anfis", "config", "controller", "metrics", "training",
-               "montecarlo", "tables", "claims", "studies", "paper", "results", "validation"}
+               "montecarlo", "tables", "claims", "studies", "paper", "results", "validation", "sensitivity"}
     offenders = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level > 0:
