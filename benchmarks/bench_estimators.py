@@ -3,12 +3,36 @@
 Usage::
 
     python benchmarks/bench_estimators.py                 # timing (100 runs) + accuracy (20 runs)
-    python benchmarks/bench_estimators.py --skip-timing   # accuracy only (~30 s)
+    python benchmarks/bench_estimators.py --hinf-only     # filter (15) timing only (~10 s)
+    python benchmarks/bench_estimators.py --pf-tuning 10  # augmented-PF tuning table only (~3 min)
+    python benchmarks/bench_estimators.py --skip-timing   # filter (15) timing + accuracy
     python benchmarks/bench_estimators.py --timing-runs 20 --mc-runs 5   # quick look
+
+Filter (15) first: the wall time of :func:`nlos_repro.localization.run_hinf` on 100 Monte Carlo
+runs of the 350-step Section V scenario (the Theorem 1 design of notebook 02, not timed), best
+of 3, against :func:`reference_hinf_predictions`, the previous implementation with one
+``einsum`` per fuzzy blend, on the same data, with the largest difference of the predictions
+(the test ``tests/nlos_repro/test_hinf_filter.py`` checks agreement to 1e-12). Target: under
+1 s. Measured on 2026-12-15 on the 2-core reproduction machine shared with other agents
+(numbers carry that load): two runs of ``--hinf-only`` at load average 6-8 gave 0.37 s
+against 1.56 s for the reference (x4.3) and 0.46 s against 2.08 s (x4.6), largest difference
+2.1e-14; at load average below 1, ``run_hinf`` took 0.42 s before the change and 0.12 s after
+(separate runs). The 2.14 s of issue 10 is the old code under such load.
+
+Augmented-PF tuning (``--pf-tuning RUNS``): RMSE of the filtered estimate over runs and
+t = 1..T, and its ratio to the time-averaged PCRLB of the augmented model, for the options of
+:func:`pf_tuning_options` (kernel bandwidth factor, per-block kernels, resampling threshold,
+particle count) and the EKF, on the scenario (NLOS episodes: the augmented model is wrong
+there, the bound only a reference) and on the same trajectories with a bias drawn from the
+smoothing model (8) (the model exact, the bound a bound). Measured with 10 runs on
+2026-12-15 (bound 0.397 m): EKF 2.48 / 1.00; Musso's h 5.87 / 3.40; every other option
+2.54-2.83 / 1.19-1.33, the configured 0.3 h 2.68 / 1.19, no jitter 2.66 / 1.22, 3000
+particles 2.54 / 1.26; effective sample size 14 of 1000 (40 of 3000) whatever the option.
 
 Timing: wall-clock time of ``run`` for the paper's fuzzy H-infinity filter (15) (design from
 Theorem 1 done once, not timed), the EKF, the UKF, the regularized particle filter
-(RPF) and the hybrid particle/FIR filter (HPF), 1000 particles, on ``--timing-runs`` Monte
+(RPF, the configured kernel bandwidth ``SectionV.pf_bandwidth_scale``; RPF-h1 with Musso's
+bandwidth) and the hybrid particle/FIR filter (HPF), 1000 particles, on ``--timing-runs`` Monte
 Carlo runs of the 350-step Section V scenario filtered at once (all estimators are
 vectorised over runs), divided by the number of runs; and the same for a single run (R = 1),
 which is what one trajectory costs without the vectorisation over runs.
@@ -41,20 +65,63 @@ import numpy as np
 from nlos_repro.config import SectionV
 from nlos_repro.estimators.bounds import posterior_crlb
 from nlos_repro.estimators.kalman import ExtendedKalmanFilter, LocalizationModel, UnscentedKalmanFilter
-from nlos_repro.estimators.particle import HybridParticleFIRFilter, RegularizedParticleFilter
+from nlos_repro.estimators.particle import RegularizedParticleFilter, configured_particle_filter
 from nlos_repro.scenario import simulate_localization
 
 KINDS = ("pose", "augmented")
 
 
-def make_filters(model, n_particles):
-    """Name -> filter for one state model."""
+def make_filters(model, n_particles, cfg=None):
+    """Name -> filter for one state model (particle filters with the configured kernel
+    bandwidth ``cfg.pf_bandwidth_scale``, and RPF-h1 with Musso's bandwidth for comparison)."""
+    cfg = SectionV() if cfg is None else cfg
     return {
         "EKF": ExtendedKalmanFilter(model),
         "UKF": UnscentedKalmanFilter(model),
-        "RPF": RegularizedParticleFilter(model, n_particles),
-        "HPF": HybridParticleFIRFilter(model, n_particles),
+        "RPF": configured_particle_filter(cfg, model, n_particles=n_particles),
+        "RPF-h1": RegularizedParticleFilter(model, n_particles),
+        "HPF": configured_particle_filter(cfg, model, hybrid=True, n_particles=n_particles),
     }
+
+
+def reference_hinf_predictions(design, ts, Z, U, x0):
+    """Filter (15) with one einsum per blend: the implementation before the stacked-matrix
+    blends of :meth:`FuzzyHinfFilter.step`, kept here to time the speed-up on the same data."""
+    fs, L = design.system, design.gains
+    R, T1, _ = Z.shape
+    pred = np.empty((R, T1, fs.n_states))
+    pred[:, 0] = x0
+    for t in range(T1 - 1):
+        x = pred[:, t]
+        alpha = ts.memberships(x[:, fs.pose_slice])
+        innov = Z[:, t] - (np.einsum("rj,jkl,rl->rk", alpha, fs.C_bar, x) + alpha @ fs.c_offset)
+        pred[:, t + 1] = (x @ fs.A_bar.T + np.einsum("rj,jkl,rl->rk", alpha, fs.B_bar, U[:, t])
+                          + np.einsum("rj,jkl,rl->rk", alpha, L, innov))
+    return pred
+
+
+def hinf_timing(cfg, n_runs, seed, repeats=3):
+    """Best-of-``repeats`` wall time of 100 (``n_runs``) runs of filter (15), new vs reference."""
+    from nlos_repro.fuzzy import build_ts_model
+    from nlos_repro.localization import design_filters, initial_estimate, run_hinf
+
+    ts = build_ts_model(cfg)
+    design = design_filters(cfg, ts, include_pose_only=False)["smoothing"]
+    sc = simulate_localization(cfg, n_runs, np.random.default_rng(seed))
+    x0 = initial_estimate(cfg, design.system)
+    new = old = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run = run_hinf(cfg, design, ts, sc)
+        new = min(new, time.perf_counter() - start)
+        start = time.perf_counter()
+        ref = reference_hinf_predictions(design, ts, sc.measurements, sc.inputs, x0)
+        old = min(old, time.perf_counter() - start)
+    diff = float(np.abs(run.predicted - ref).max())
+    print(f"\nFilter (15), {n_runs} runs x {cfg.horizon} steps at once (best of {repeats}): "
+          f"{new:.3f} s (stacked blends) vs {old:.3f} s (einsum reference), x{old / new:.1f}; "
+          f"max |difference| {diff:.1e}; target < 1 s: {'met' if new < 1.0 else 'NOT MET'}")
+    return new, old, diff
 
 
 def timing_table(cfg, n_runs, n_particles, seed):
@@ -62,7 +129,7 @@ def timing_table(cfg, n_runs, n_particles, seed):
     rows = []
     for kind in KINDS:
         model = LocalizationModel.from_config(cfg, kind)
-        for name, flt in make_filters(model, n_particles).items():
+        for name, flt in make_filters(model, n_particles, cfg).items():
             batch = _timed(flt, sc.measurements, sc.inputs, seed)
             single = _timed(flt, sc.measurements[:1], sc.inputs[:1], seed)
             rows.append((name, kind, model.n_states, batch / n_runs, batch, single))
@@ -79,10 +146,66 @@ def timing_table(cfg, n_runs, n_particles, seed):
     run_hinf(cfg, design, ts, one)
     rows.insert(0, ("H-inf", "augmented", design.system.n_states, batch / n_runs, batch, time.perf_counter() - start))
     print(f"\nTiming: {n_runs} runs x {cfg.horizon} steps filtered at once, {n_particles} particles "
-          "(targets: H-inf 100 runs < 2 s in total, PF 1000 particles < 3 s per run)")
+          "(targets: H-inf 100 runs < 1 s in total, PF 1000 particles < 3 s per run)")
     print(f"{'filter':6s} {'model':10s} {'n':>3s} {'s/run (batch)':>14s} {'batch total s':>14s} {'s (R=1)':>9s}")
     for name, kind, n, per_run, total, single in rows:
         print(f"{name:6s} {kind:10s} {n:3d} {per_run:14.4f} {total:14.2f} {single:9.3f}")
+
+
+def pf_tuning_options(model):
+    """The tuning options of the augmented PF compared by :func:`pf_tuning_table`:
+    name -> (particles, keyword arguments of the filter over the configured ones)."""
+    n = model.n_states
+    noise_range = np.zeros(n)  # s(t) and the pose: the range of the process noise
+    noise_range[:3] = 1.0
+    noise_range[model.pose_slice] = 1.0
+    pose_only = np.zeros(n)
+    pose_only[model.pose_slice] = 1.0
+    bias_small = np.full(n, 0.2)
+    bias_small[model.pose_slice] = 1.0
+    return {
+        "Musso h (x1)": (1000, {"bandwidth_scale": 1.0}),
+        "h x0.5": (1000, {"bandwidth_scale": 0.5}),
+        "h x0.3 (configured)": (1000, {}),
+        "h x0.1": (1000, {"bandwidth_scale": 0.1}),
+        "no jitter (SIR)": (1000, {"regularize": False}),
+        "kernel on s(t) + pose only": (1000, {"bandwidth_scale": 1.0, "kernel_scales": noise_range}),
+        "kernel on pose only": (1000, {"bandwidth_scale": 1.0, "kernel_scales": pose_only}),
+        "bias x0.2, pose x1": (1000, {"bandwidth_scale": 1.0, "kernel_scales": bias_small}),
+        "h x0.3, resample ESS < 0.1 N": (1000, {"resample_threshold": 0.1}),
+        "h x0.3, 3000 particles": (3000, {}),
+    }
+
+
+def pf_tuning_table(cfg, n_runs, seed):
+    """RMSE / PCRLB of the augmented PF for each tuning option, on the scenario (NLOS episodes)
+    and on data whose bias follows the smoothing model (8), where the PCRLB is a bound."""
+    from nlos_repro.estimators.particle import configured_particle_filter
+    from nlos_repro.localization import baseline_model
+    from nlos_repro.sweeps import _smoothing_model_measurements
+
+    model = baseline_model(cfg, "augmented")
+    sc = simulate_localization(cfg, n_runs, np.random.default_rng(cfg.seed))
+    clean = simulate_localization(cfg, n_runs, np.random.default_rng(cfg.seed), with_sensor_bias=False)
+    data = {"NLOS episodes": sc.measurements,
+            "bias from (8)": _smoothing_model_measurements(model, clean, np.random.default_rng(cfg.seed + 1))}
+    bound = posterior_crlb(model, sc.states, sc.inputs).average_position_rmse()
+    print(f"\nAugmented PF tuning: {n_runs} runs, RMSE (filtered, t = 1..T) / augmented PCRLB {bound:.4f} m")
+    print(f"{'option':30s} " + " ".join(f"{k + ' RMSE':>19s} {'ratio':>6s} {'ESS':>5s}" for k in data))
+    rows = [("EKF", None)] + list(pf_tuning_options(model).items())
+    for name, opt in rows:
+        line = f"{name:30s} "
+        for Z in data.values():
+            if opt is None:
+                est = ExtendedKalmanFilter(model).run(Z, sc.inputs)
+            else:
+                n_p, kw = opt
+                est = configured_particle_filter(cfg, model, n_particles=n_p, **kw).run(
+                    Z, sc.inputs, np.random.default_rng(seed))
+            rmse = float(np.sqrt(np.mean(est.position_error(sc.states)[:, 1:] ** 2)))
+            ess = "-" if est.ess is None else f"{est.ess.mean():.0f}"
+            line += f"{rmse:19.4f} {rmse / bound:6.2f} {ess:>5s} "
+        print(line, flush=True)
 
 
 def accuracy_table(cfg, n_runs, n_particles, seed):
@@ -93,7 +216,7 @@ def accuracy_table(cfg, n_runs, n_particles, seed):
           f"{'RMSE filt':>10s} {'RMSE pred':>10s}  notes")
     for kind in KINDS:
         model = LocalizationModel.from_config(cfg, kind)
-        for name, flt in make_filters(model, n_particles).items():
+        for name, flt in make_filters(model, n_particles, cfg).items():
             est = flt.run(sc.measurements, sc.inputs, rng=np.random.default_rng(seed))
             note = ""
             if est.ess is not None:
@@ -144,8 +267,17 @@ def main(argv=None):
     parser.add_argument("--particles", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=1, help="seed of the particle filters' generators")
     parser.add_argument("--skip-timing", action="store_true")
+    parser.add_argument("--hinf-only", action="store_true", help="only the filter (15) timing (~10 s)")
+    parser.add_argument("--pf-tuning", type=int, metavar="RUNS", default=0,
+                        help="only the augmented-PF tuning table, on RUNS runs")
     args = parser.parse_args(argv)
     cfg = SectionV()
+    if args.pf_tuning:
+        pf_tuning_table(cfg, args.pf_tuning, args.seed)
+        return
+    hinf_timing(cfg, args.timing_runs, args.seed)
+    if args.hinf_only:
+        return
     if not args.skip_timing:
         timing_table(cfg, args.timing_runs, args.particles, args.seed)
     accuracy_table(cfg, args.mc_runs, args.particles, args.seed)

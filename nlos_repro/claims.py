@@ -60,7 +60,8 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
         ``{reading label: {filter label: value or MeanInterval}}`` from other readings of the
         set-up (the reading space of :mod:`nlos_repro.readings`, the heading noise read as 1 rad).
     pf_sweep : sequence of dict
-        Rows ``{"particles", "roughening", "filtered", "predicted"}`` of the PF settings sweep.
+        Tidy rows of :func:`nlos_repro.sweeps.pf_sweep` (reading, model, filter, particles,
+        roughening, bandwidth, estimate, mean error with its interval): one reading each.
     pcrlb : dict, optional
         Time-averaged PCRLB rows (position RMSE), quoted as context in the reasons.
     bounds : dict, optional
@@ -95,8 +96,7 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     head = "PF pose (filtered)"
     pf_read = [_reading(head, summaries[head], "regularized PF, pose model, filtered estimate")]
     pf_read += [_reading(k, summaries[k]) for k in pf_labels if k != head]
-    pf_read += [Reading(f"PF pose ({est}), {r['particles']} particles, roughening {'on' if r['roughening'] else 'off'}",
-                        r[est]) for r in pf_sweep for est in ("filtered", "predicted")]
+    pf_read += [_sweep_reading(r) for r in pf_sweep]
     pf_read += [_alternative(k, alt, v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("PF")]
     pf = _claim("avgerr_pf", pf_read, judge_value(claim("avgerr_pf"), pf_read, rel_tol=rel), page, cell_tag)
 
@@ -332,6 +332,13 @@ def remark1_claim(fits, *, page="06_sensitivity", cell_tag="remark1"):
 
 def _reading(label, summary, note=""):
     return Reading(label, summary.mean, summary.ci, note)
+
+
+def _sweep_reading(r):
+    """A reading from one tidy row of the particle-filter sweep."""
+    setting = (f"bandwidth x{r['bandwidth_scale']:g}" if r["roughening"] else "no roughening")
+    return Reading(f"{r['filter']} {r['model']} ({r['estimate']}), {r['reading']}, {r['particles']} particles, {setting}",
+                   r["mean_error"], (r["low"], r["high"]), f"PF sweep, {r['n_runs']} runs")
 
 
 def _value(v):

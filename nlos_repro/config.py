@@ -107,6 +107,28 @@ class SectionV(FrozenConfig):
         Resample when the effective sample size falls below this fraction of the particles.
     pf_regularize : bool
         Regularize (roughen) after resampling with the Gaussian kernel of Musso et al.
+    pf_bandwidth_scale : float
+        Factor on Musso's optimal kernel bandwidth h = A N^(-1/(n+4)) of the regularized and
+        hybrid particle filters (1 is Musso's value; 0 switches the jitter off).
+    nlos_p_on, nlos_p_off : float
+        Per-step probabilities LOS -> NLOS and NLOS -> LOS of each receiver's Markov chain in the
+        NLOS-robust localizers (IMM, RBPF of :mod:`nlos_repro.estimators.robust`).
+    nlos_bias_model : str
+        ``"random_walk"`` (an excess-path state per receiver in NLOS) or ``"free"`` (a fresh
+        offset each step, the genie's R(t) inflation).
+    nlos_bias_mean, nlos_bias_std, nlos_bias_walk_std : float
+        Prior mean and standard deviation (m) of an excess path when its receiver enters NLOS,
+        and the standard deviation (m per step) of its random walk.
+    nlos_bias_rate_std, nlos_bias_rate_walk_std : float
+        Prior standard deviation (m per step) of an excess path's rate state and that of its
+        random walk (m per step^2); 0 gives no rate states.
+    nlos_max_simultaneous : int
+        At most this many receivers in NLOS at once in the enumerated joint modes (4: all 16).
+    rbpf_particles : int
+        Particles (mode hypotheses) per run of the Rao-Blackwellized particle filter.
+    gate_threshold, gate_window, gate_max_flagged : float, int, int
+        Residual gate of the gated EKF: threshold on the windowed one-sided statistic, window
+        length (steps), and the largest number of receivers flagged at once.
     bias_process_std : float
         Standard deviation (ns) of the extrapolation error s~ assumed by the Bayesian
         baselines (EKF, UKF, PF) on the bias-augmented model.
@@ -154,6 +176,20 @@ class SectionV(FrozenConfig):
     pf_particles: int = 1000
     pf_resample_threshold: float = 0.5
     pf_regularize: bool = True
+    pf_bandwidth_scale: float = 0.3
+    nlos_p_on: float = 0.005
+    nlos_p_off: float = 0.1
+    nlos_bias_model: str = "random_walk"
+    nlos_bias_mean: float = 2.25
+    nlos_bias_std: float = 0.75
+    nlos_bias_walk_std: float = 0.1
+    nlos_bias_rate_std: float = 0.0
+    nlos_bias_rate_walk_std: float = 0.0
+    nlos_max_simultaneous: int = 4
+    rbpf_particles: int = 50
+    gate_threshold: float = 3.0
+    gate_window: int = 5
+    gate_max_flagged: int = 1
     bias_process_std: float = 0.5
     prior_pose_std: tuple = (5.0, 5.0, math.pi)
     seed: int = 20210
@@ -364,6 +400,35 @@ def deviations(cfg: SectionV | None = None) -> list[Deviation]:
             "Other settings are measured in the localization notebook.",
         ),
         Deviation(
+            "pf_bandwidth_scale", "ref. [7]; Musso, Oudjane & Le Gland (2001)",
+            "kernel bandwidth not given ([7]); Musso's optimal h = A N^(-1/(n+4)) for a Gaussian target",
+            f"{cfg.pf_bandwidth_scale:g} x Musso's h, for the pose and the bias-augmented model",
+            "Musso's h assumes a unimodal Gaussian posterior; in the 15-state augmented model its kernel "
+            "spreads the particles along the weakly observable bias/position direction after every "
+            "resampling, and the PF then stays far from the PCRLB even on data drawn from the augmented "
+            "model itself, where a shrunk kernel comes close to it; the pose PF does not respond to the "
+            "factor. Measured by nlos_repro.sweeps.pf_bandwidth_study (the PF sweep lists both factors).",
+        ),
+        Deviation(
+            "nlos_p_on, nlos_p_off, nlos_bias_model, nlos_bias_mean, nlos_bias_std, nlos_bias_walk_std, "
+            "nlos_bias_rate_std, nlos_bias_rate_walk_std, nlos_max_simultaneous, rbpf_particles, gate_threshold, "
+            "gate_window, gate_max_flagged",
+            "beyond the paper (issue 10, item 5)", "no NLOS-identifying localizer",
+            f"per-receiver Markov LOS/NLOS chains P(on) = {cfg.nlos_p_on:g}, P(off) = {cfg.nlos_p_off:g} per step, "
+            f"excess path '{cfg.nlos_bias_model}' with prior N({cfg.nlos_bias_mean:g}, {cfg.nlos_bias_std:g}^2) m and "
+            f"walk {cfg.nlos_bias_walk_std:g} m/step"
+            + (f", rate state N(0, {cfg.nlos_bias_rate_std:g}^2) walking {cfg.nlos_bias_rate_walk_std:g}"
+               if cfg.nlos_bias_rate_std > 0 else ", no rate state")
+            + f", at most {cfg.nlos_max_simultaneous} receivers in NLOS; "
+            f"RBPF {cfg.rbpf_particles} particles; gated EKF threshold {cfg.gate_threshold:g} on a "
+            f"{cfg.gate_window}-step window, at most {cfg.gate_max_flagged} flagged",
+            "The NLOS-robust localizers a practitioner would pick need a mode model. The excess-path "
+            "prior is the midpoint and half-width of the configured range nlos_random_excess (a site "
+            "calibration a practitioner would have); exits are made likelier than 60 s episodes suggest "
+            "because the IMM otherwise stays in NLOS after an episode; values chosen on scenarios with "
+            "other seeds than the notebook's.",
+        ),
+        Deviation(
             "bias_process_std, prior_pose_std", "(8), (58)", "not applicable (H-infinity design needs no statistics)",
             f"s~ ~ N(0, {cfg.bias_process_std:g}^2 ns^2) per channel; prior std {tuple(round(v, 3) for v in cfg.prior_pose_std)}",
             "The Bayesian baselines (EKF, UKF, PF, PCRLB) need a noise model for the bias extrapolation "
@@ -453,6 +518,29 @@ def _validate(cfg: SectionV) -> None:
         raise ConfigError("pf_particles", f"must be an integer >= 2, got {cfg.pf_particles!r}")
     if not (np.isfinite(cfg.pf_resample_threshold) and 0 < cfg.pf_resample_threshold <= 1):
         raise ConfigError("pf_resample_threshold", f"must lie in (0, 1], got {cfg.pf_resample_threshold!r}")
+    if not (np.isfinite(cfg.pf_bandwidth_scale) and cfg.pf_bandwidth_scale >= 0):
+        raise ConfigError("pf_bandwidth_scale", f"must be non-negative and finite, got {cfg.pf_bandwidth_scale!r}")
+    for name in ("nlos_p_on", "nlos_p_off"):
+        value = require_number(cfg, name, minimum=0, strict=False)
+        if value > 1:
+            raise ConfigError(name, f"must be a probability in [0, 1], got {value!r}")
+    if cfg.nlos_bias_model not in ("random_walk", "free"):
+        raise ConfigError("nlos_bias_model", f"must be 'random_walk' or 'free', got {cfg.nlos_bias_model!r}")
+    require_number(cfg, "nlos_bias_mean")
+    require_number(cfg, "nlos_bias_std", minimum=0)
+    require_number(cfg, "nlos_bias_walk_std", minimum=0, strict=False)
+    require_number(cfg, "nlos_bias_rate_std", minimum=0, strict=False)
+    require_number(cfg, "nlos_bias_rate_walk_std", minimum=0, strict=False)
+    if cfg.nlos_bias_rate_std > 0 and cfg.nlos_bias_model != "random_walk":
+        raise ConfigError("nlos_bias_rate_std", "rate states need nlos_bias_model='random_walk'")
+    if not 0 <= require_integer(cfg, "nlos_max_simultaneous", minimum=0) <= 4:
+        raise ConfigError("nlos_max_simultaneous", f"must lie in 0..4, got {cfg.nlos_max_simultaneous!r}")
+    require_integer(cfg, "rbpf_particles", minimum=1)
+    if isinstance(cfg.gate_threshold, bool) or not isinstance(cfg.gate_threshold, int | float) or math.isnan(cfg.gate_threshold):
+        raise ConfigError("gate_threshold", f"must be a number (inf allowed), got {cfg.gate_threshold!r}")
+    require_integer(cfg, "gate_window", minimum=1)
+    if not 0 <= require_integer(cfg, "gate_max_flagged", minimum=0) <= 4:
+        raise ConfigError("gate_max_flagged", f"must lie in 0..4, got {cfg.gate_max_flagged!r}")
     require_number(cfg, "bias_process_std", minimum=0)
     prior = require_array(cfg, "prior_pose_std", (3,))
     if np.any(prior <= 0):

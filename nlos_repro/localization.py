@@ -26,7 +26,9 @@ from .config import SectionV
 from .estimators.hinf_fuzzy import FilterRun, FuzzyHinfFilter
 from .estimators.kalman import (ExtendedKalmanFilter, LocalizationModel, NLOSAwareExtendedKalmanFilter,
                                 UnscentedKalmanFilter)
-from .estimators.particle import HybridParticleFIRFilter, RegularizedParticleFilter
+from .estimators.particle import configured_particle_filter
+from .estimators.robust import (GatedExtendedKalmanFilter, InteractingMultipleModelFilter, NLOSSwitchingModel,
+                                RaoBlackwellizedParticleFilter)
 from .fuzzy import TSModel
 from .lmi.theorem1 import Theorem1Result, design_theorem1
 from .scenario import Scenario, nlos_directions
@@ -255,13 +257,15 @@ def run_baselines(cfg: SectionV, sc: Scenario, rng: np.random.Generator, *, filt
     sc : Scenario
     rng : numpy.random.Generator
         Drives the particle filters (one child generator per filter and model).
-    filters : sequence of {"EKF", "UKF", "PF", "PF/FIR", "NLOS-aware EKF"}
+    filters : sequence of {"EKF", "UKF", "PF", "PF/FIR", "NLOS-aware EKF", "IMM", "RBPF", "gated EKF"}
         ``"NLOS-aware EKF"`` is the genie-aided reference told the scenario's NLOS set
         (:class:`~nlos_repro.estimators.kalman.NLOSAwareExtendedKalmanFilter`); not a baseline
-        a localizer could run.
+        a localizer could run. ``"IMM"``, ``"RBPF"`` and ``"gated EKF"`` are the NLOS-robust
+        localizers of :mod:`nlos_repro.estimators.robust` (they detect NLOS themselves; mode
+        model and gate from the ``nlos_*``, ``rbpf_*``, ``gate_*`` fields; pose model only).
     kinds : sequence of {"pose", "augmented"}
     n_particles : int, optional
-        Overrides ``cfg.pf_particles``.
+        Overrides ``cfg.pf_particles`` (not ``cfg.rbpf_particles``).
 
     Returns
     -------
@@ -278,13 +282,25 @@ def run_baselines(cfg: SectionV, sc: Scenario, rng: np.random.Generator, *, filt
             elif name == "UKF":
                 est = UnscentedKalmanFilter(model).run(sc.measurements, sc.inputs)
             elif name == "PF":
-                est = RegularizedParticleFilter(model, n_particles, resample_threshold=cfg.pf_resample_threshold,
-                                                regularize=cfg.pf_regularize).run(sc.measurements, sc.inputs, rng)
+                est = configured_particle_filter(cfg, model, n_particles=n_particles).run(sc.measurements, sc.inputs, rng)
             elif name == "NLOS-aware EKF":
                 est = NLOSAwareExtendedKalmanFilter(model, nlos_directions(cfg, sc.timepts)).run(sc.measurements, sc.inputs)
             elif name == "PF/FIR":
-                est = HybridParticleFIRFilter(model, n_particles, resample_threshold=cfg.pf_resample_threshold,
-                                              regularize=cfg.pf_regularize).run(sc.measurements, sc.inputs, rng)
+                est = configured_particle_filter(cfg, model, hybrid=True, n_particles=n_particles).run(
+                    sc.measurements, sc.inputs, rng)
+            elif name in ("IMM", "RBPF", "gated EKF"):
+                if kind != "pose":
+                    raise ValueError(f"kinds: {name!r} runs on the pose model only, got kind {kind!r}")
+                if name == "gated EKF":
+                    est = GatedExtendedKalmanFilter(model, cfg.gate_threshold, cfg.gate_window,
+                                                    max_flagged=cfg.gate_max_flagged).run(sc.measurements, sc.inputs)
+                elif name == "IMM":
+                    est = InteractingMultipleModelFilter(NLOSSwitchingModel.from_config(cfg, model)).run(
+                        sc.measurements, sc.inputs)
+                else:
+                    est = RaoBlackwellizedParticleFilter(NLOSSwitchingModel.from_config(cfg, model), cfg.rbpf_particles,
+                                                         resample_threshold=cfg.pf_resample_threshold).run(
+                        sc.measurements, sc.inputs, rng)
             else:
                 raise ValueError(f"filters: unknown filter {name!r}")
             out[(name, kind)] = est

@@ -4,7 +4,8 @@ The paper gives "sigma = 1" for every noise without a unit. The verdicts on (62)
 filter (15), 3.0207 for the PF of [7], "about 90 % lower") depend mostly on how that is
 read for the process noise v(t) of (3): with sigma_v = 1 m per step the robot random-walks
 0.84 m a step and no one-step predictor can come near 0.29 m; with 0.1 m per step it can.
-:func:`noise_readings` lists the readings swept, :func:`reading_row` evaluates one of them:
+:func:`noise_readings` lists the readings swept (with :func:`measurement_readings` for the
+TDOA noise, the NLOS magnitude and its duty cycle), :func:`reading_row` evaluates one of them:
 the PCRLB (filtered and one-step predicted, in RMSE and in mean-error form), filter (15)
 with and without the smoothing model, and the Bayesian baselines (EKF, PF on the pose model,
 filtered and predicted), every filter matched to the reading's noise (the baselines' process
@@ -25,9 +26,10 @@ from repro_core.stats import t_interval
 from .config import SectionV
 from .estimators.bounds import posterior_crlb
 from .localization import FilterDesign, baseline_model, pose_errors, run_baselines, run_hinf
-from .scenario import random_nlos_episodes, simulate_localization
+from .scenario import nlos_directions, random_nlos_episodes, simulate_localization
 
-__all__ = ["SIGMA_V_READINGS", "noise_readings", "reading_row", "reading_space", "nlos_realisations"]
+__all__ = ["SIGMA_V_READINGS", "noise_readings", "measurement_readings", "reading_row", "reading_space",
+           "nlos_realisations"]
 
 #: Standard deviations of the position disturbance v_1, v_2 (m per step) swept: as printed first.
 SIGMA_V_READINGS = (1.0, 0.3, 0.1, 0.03)
@@ -51,8 +53,37 @@ def noise_readings(cfg: SectionV, sigmas=SIGMA_V_READINGS, *, nlos=(1.0, 0.0)):
     return out
 
 
+def measurement_readings(cfg: SectionV, *, sigma_n_scales=(0.3, 3.0), sigma_v_for_noise=(1.0, 0.03),
+                         nlos_excess_scale=2.0, nlos_duty_scale=1.5):
+    """Readings of the measurement side: TDOA noise, NLOS magnitude and NLOS duty cycle.
+
+    * the TDOA noise sigma_n (the paper's "1", read as 1 ns) times each of ``sigma_n_scales``, at
+      each sigma_v of ``sigma_v_for_noise`` (as printed, and the most favourable of
+      :data:`SIGMA_V_READINGS`); the heading noise is kept;
+    * the NLOS excess paths times ``nlos_excess_scale`` (sigma_v as configured);
+    * every NLOS episode stretched about its centre by ``nlos_duty_scale`` (sigma_v as
+      configured); an episode that would leave [0, horizon] makes the configuration raise.
+
+    Returns
+    -------
+    list of (str, dict)
+        ``(label, changes)`` as :func:`noise_readings`.
+    """
+    out = []
+    for sv in sigma_v_for_noise:
+        for k in sigma_n_scales:
+            sn = tuple(k * x for x in cfg.sigma_n[:3]) + (cfg.sigma_n[3],)
+            out.append((f"sigma_v = {sv:g} m/step, TDOA noise x{k:g}", {"sigma_v": (sv, sv, cfg.sigma_v[2]), "sigma_n": sn}))
+    out.append((f"NLOS excess x{nlos_excess_scale:g}",
+                {"nlos_episodes": tuple((r, a, b, nlos_excess_scale * e) for r, a, b, e in cfg.nlos_episodes)}))
+    stretched = tuple((r, 0.5 * (a + b) - 0.5 * nlos_duty_scale * (b - a), 0.5 * (a + b) + 0.5 * nlos_duty_scale * (b - a), e)
+                      for r, a, b, e in cfg.nlos_episodes)
+    out.append((f"NLOS duty x{nlos_duty_scale:g}", {"nlos_episodes": stretched}))
+    return out
+
+
 def reading_row(cfg: SectionV, designs: dict, ts, changes: dict, n_runs: int, rng: np.random.Generator, *,
-                n_particles=None) -> dict:
+                n_particles=None, filters=("EKF", "PF"), oracle=False) -> dict:
     """Evaluate one reading.
 
     Parameters
@@ -70,13 +101,19 @@ def reading_row(cfg: SectionV, designs: dict, ts, changes: dict, n_runs: int, rn
         Scenario draws and particle filters (child generators are spawned from it).
     n_particles : int, optional
         Overrides ``cfg.pf_particles``.
+    filters : sequence of str
+        Baselines run on the pose model (names of :func:`nlos_repro.localization.run_baselines`).
+    oracle : bool
+        Also the oracle PCRLB (NLOS set known, excess paths free) and every filter's position
+        RMSE pooled over the runs (t = 1..t_T).
 
     Returns
     -------
     dict
         ``{"filters": {label: MeanInterval of (62)}, "bounds": {...}}`` with the bound rows
         ``PCRLB predicted/filtered, RMSE`` and ``PCRLB predicted/filtered, mean-error form``
-        (time averages over t = 1..t_T).
+        (time averages over t = 1..t_T); with ``oracle`` also the bound rows ``oracle PCRLB
+        filtered/predicted, RMSE`` and ``"rmse": {label: float}``.
     """
     for name, d in designs.items():
         if not isinstance(d, FilterDesign):
@@ -85,16 +122,22 @@ def reading_row(cfg: SectionV, designs: dict, ts, changes: dict, n_runs: int, rn
     scenario_rng, filter_rng = rng.spawn(2)
     sc = simulate_localization(c, n_runs, scenario_rng)
     hinf = {name: (d, run_hinf(c, d, ts, sc)) for name, d in designs.items()}
-    base = run_baselines(c, sc, filter_rng, filters=("EKF", "PF"), kinds=("pose",), n_particles=n_particles)
+    base = run_baselines(c, sc, filter_rng, filters=tuple(filters), kinds=("pose",), n_particles=n_particles)
     errors = pose_errors(sc, hinf, base)
     bound = posterior_crlb(baseline_model(c, "pose"), sc.states, sc.inputs)
-    return {
+    out = {
         "filters": {k: t_interval(np.mean(v[:, 1:], axis=1)) for k, v in errors.items()},
         "bounds": {"PCRLB predicted, RMSE": bound.average_position_rmse(predicted=True),
                    "PCRLB filtered, RMSE": bound.average_position_rmse(),
                    "PCRLB predicted, mean-error form": bound.average_gaussian_mean_error(predicted=True),
                    "PCRLB filtered, mean-error form": bound.average_gaussian_mean_error()},
     }
+    if oracle:
+        ob = posterior_crlb(baseline_model(c, "pose"), sc.states, sc.inputs, nuisance=nlos_directions(c, sc.timepts))
+        out["bounds"]["oracle PCRLB filtered, RMSE"] = ob.average_position_rmse()
+        out["bounds"]["oracle PCRLB predicted, RMSE"] = ob.average_position_rmse(predicted=True)
+        out["rmse"] = {k: float(np.sqrt(np.mean(v[:, 1:] ** 2))) for k, v in errors.items()}
+    return out
 
 
 def reading_space(cfg: SectionV, designs: dict, ts, n_runs: int, rng: np.random.Generator, *, readings=None,
@@ -113,17 +156,22 @@ def reading_space(cfg: SectionV, designs: dict, ts, n_runs: int, rng: np.random.
 
 
 def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_runs: int, rng: np.random.Generator, *,
-                      n_particles=None) -> dict:
+                      n_particles=None, filters=("EKF", "PF")) -> dict:
     """Monte Carlo over random NLOS realisations (:func:`nlos_repro.scenario.random_nlos_episodes`).
 
     Each realisation draws its episodes, then ``n_runs`` scenario runs under them
     (:func:`reading_row`). The summary interval of a filter is the t-interval of its
     per-realisation means, so it includes the realisation-to-realisation spread.
 
+    ``filters`` are the baselines run (:func:`reading_row`); every realisation also gets its
+    oracle PCRLB, and ``oracle_ratio`` is, per filtered estimate, the t-interval over the
+    realisations of its RMSE over that realisation's oracle bound.
+
     Returns
     -------
     dict
-        ``{"episodes": [...], "rows": [...], "summary": {filter label: MeanInterval}}``.
+        ``{"episodes": [...], "rows": [...], "summary": {filter label: MeanInterval},
+        "oracle_ratio": {filter label: MeanInterval}}``.
     """
     if int(n_realisations) != n_realisations or n_realisations < 2:
         raise ValueError(f"n_realisations: need an integer >= 2 for an interval, got {n_realisations!r}")
@@ -132,8 +180,11 @@ def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_r
         draw, run_rng = r.spawn(2)
         eps = random_nlos_episodes(cfg, draw)
         episodes.append(eps)
-        rows.append(reading_row(cfg, designs, ts, {"nlos_episodes": eps}, n_runs, run_rng, n_particles=n_particles))
+        rows.append(reading_row(cfg, designs, ts, {"nlos_episodes": eps}, n_runs, run_rng, n_particles=n_particles,
+                                filters=filters, oracle=True))
     labels = rows[0]["filters"]
     summary = {k: t_interval([row["filters"][k].mean for row in rows]) for k in labels}
-    return {"episodes": episodes, "rows": rows, "summary": summary}
+    ratio = {k: t_interval([row["rmse"][k] / row["bounds"]["oracle PCRLB filtered, RMSE"] for row in rows])
+             for k in labels if k.endswith("(filtered)")}
+    return {"episodes": episodes, "rows": rows, "summary": summary, "oracle_ratio": ratio}
 

@@ -8,6 +8,12 @@ local core (joblib's ``loky`` backend) or on a Dask cluster (joblib's ``dask`` b
     client = Client(LocalCluster(n_workers=2, threads_per_worker=1))
     rows = run_tasks(sensitivity_task, tasks, backend="dask")
 
+The particle-filter sweep (:func:`pf_sweep`, issue 10 item 6) crosses the sigma_v readings of
+:mod:`nlos_repro.readings` with the state model, the particle count and the kernel bandwidth,
+and :func:`closest_pf_setting` answers "which setting gives the paper's 3.0207";
+:func:`pf_bandwidth_study` and :func:`hybrid_divergence_study` hold the evidence for the
+configured kernel bandwidth (see :mod:`nlos_repro.estimators.particle`).
+
 :func:`run_tasks` is the only place that knows about parallelism. Timings (Remark 1) must run
 serially (``backend="sequential"``): parallel tasks compete for the cores.
 """
@@ -29,6 +35,12 @@ __all__ = [
     "sensitivity_task",
     "complexity_task",
     "fit_complexity",
+    "pf_sweep_tasks",
+    "pf_sweep_task",
+    "pf_sweep",
+    "closest_pf_setting",
+    "pf_bandwidth_study",
+    "hybrid_divergence_study",
 ]
 
 BACKENDS = ("sequential", "loky", "dask")
@@ -190,3 +202,293 @@ def fit_complexity(rows):
     resid = y - A @ coef
     r2 = 1 - resid @ resid / np.sum((y - y.mean()) ** 2)
     return {"k": float(np.exp(coef[0])), "exponent": float(coef[1]), "r2": float(r2)}
+
+
+# ============================================================================ particle-filter sweep
+
+
+def pf_sweep_tasks(cfg: SectionV | None = None, *, sigmas=None, kinds=("pose", "augmented"), filters=("PF",),
+                   particles=(30, 100, 300, 1000), bandwidth_scales=(1.0, 0.3), roughening=(True, False),
+                   n_runs=5, seed=None):
+    """The settings of the particle-filter sweep: noise reading x state model x filter x settings.
+
+    The readings are those of :func:`nlos_repro.readings.noise_readings` (sigma_v per position
+    axis, default :data:`nlos_repro.readings.SIGMA_V_READINGS`, with the configured NLOS);
+    every setting of one reading runs on the same scenario (seed ``seed + k`` for the k-th
+    reading). Without roughening the bandwidth does not matter: one task, ``bandwidth_scale``
+    0.
+
+    Parameters
+    ----------
+    cfg : SectionV, optional
+    sigmas : sequence of float, optional
+        sigma_v readings (m per step).
+    kinds : sequence of {"pose", "augmented"}
+    filters : sequence of {"PF", "PF/FIR"}
+        Regularized PF and/or the hybrid PF/FIR.
+    particles : sequence of int
+    bandwidth_scales : sequence of float
+        Factors on Musso's bandwidth (with roughening).
+    roughening : sequence of bool
+    n_runs : int
+        Monte Carlo runs per task.
+    seed : int, optional
+        Default ``cfg.seed``.
+
+    Returns
+    -------
+    list of dict
+        Keyword arguments of :func:`pf_sweep_task`.
+    """
+    from .readings import SIGMA_V_READINGS, noise_readings
+
+    cfg = SectionV() if cfg is None else cfg
+    sigmas = SIGMA_V_READINGS if sigmas is None else tuple(sigmas)
+    seed = cfg.seed if seed is None else int(seed)
+    for name in filters:
+        if name not in ("PF", "PF/FIR"):
+            raise ValueError(f"filters: unknown filter {name!r} (expected 'PF' or 'PF/FIR')")
+    for kind in kinds:
+        if kind not in ("pose", "augmented"):
+            raise ValueError(f"kinds: unknown state model {kind!r}")
+    if int(n_runs) != n_runs or n_runs < 2:
+        raise ValueError(f"n_runs: need an integer >= 2 for an interval, got {n_runs!r}")
+    default = SectionV()
+    base = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)
+            if getattr(cfg, f.name) != getattr(default, f.name)}  # the task rebuilds cfg from SectionV()
+    settings = [(True, float(h)) for h in bandwidth_scales if True in roughening]
+    if False in roughening:
+        settings.append((False, 0.0))
+    tasks = []
+    for k, (label, changes) in enumerate(noise_readings(cfg, sigmas, nlos=(1.0,))):
+        for kind in kinds:
+            for name in filters:
+                for n_p in particles:
+                    for regularize, h in settings:
+                        tasks.append({"reading": label, "changes": {**base, **changes}, "kind": kind, "filter": name,
+                                      "n_particles": int(n_p), "regularize": regularize, "bandwidth_scale": h,
+                                      "n_runs": int(n_runs), "scenario_seed": seed + k, "filter_seed": seed + 1000 + k})
+    return tasks
+
+
+def pf_sweep_task(reading, changes, kind, filter, n_particles, regularize, bandwidth_scale, n_runs, scenario_seed,
+                  filter_seed):
+    """Average localization error (62) of one particle-filter setting under one noise reading.
+
+    Returns
+    -------
+    list of dict
+        Two tidy rows, ``estimate`` = ``"filtered"`` and ``"predicted"``, each with the setting
+        (``reading``, ``sigma_v``, ``model``, ``filter``, ``particles``, ``roughening``,
+        ``bandwidth_scale``), the mean over runs of (62) (t = 1..T) with its 95 % t-interval
+        (``mean_error``, ``low``, ``high``), the RMSE over runs and steps (``rmse``), the mean
+        effective sample size (``mean_ess``), the FIR resets per run (``resets_per_run``, PF/FIR
+        only), the paper's PF value (``paper_value``) and ``distance`` = |mean_error - paper_value|.
+    """
+    from repro_core.stats import t_interval
+
+    from .estimators.particle import configured_particle_filter
+    from .localization import baseline_model
+    from .paper import CLAIMS
+    from .scenario import simulate_localization
+
+    paper = CLAIMS["avgerr_pf"].value
+    cfg = dataclasses.replace(SectionV(), **changes)
+    sc = simulate_localization(cfg, n_runs, np.random.default_rng(scenario_seed))
+    flt = configured_particle_filter(cfg, baseline_model(cfg, kind), hybrid=(filter == "PF/FIR"),
+                                     n_particles=n_particles, regularize=regularize,
+                                     bandwidth_scale=bandwidth_scale if regularize else 1.0)
+    est = flt.run(sc.measurements, sc.inputs, np.random.default_rng(filter_seed))
+    rows = []
+    for form in ("filtered", "predicted"):
+        err = est.position_error(sc.states, predicted=(form == "predicted"))[:, 1:]
+        ci = t_interval(err.mean(axis=1))
+        rows.append({"reading": reading, "sigma_v": float(cfg.sigma_v[0]), "model": kind, "filter": filter,
+                     "particles": int(n_particles), "roughening": bool(regularize),
+                     "bandwidth_scale": float(bandwidth_scale), "estimate": form, "n_runs": int(n_runs),
+                     "mean_error": ci.mean, "low": ci.low, "high": ci.high,
+                     "rmse": float(np.sqrt(np.mean(err**2))), "mean_ess": float(est.ess.mean()),
+                     "resets_per_run": None if est.recovered is None else float(est.recovered.sum(axis=1).mean()),
+                     "paper_value": paper, "distance": abs(ci.mean - paper)})
+    return rows
+
+
+def pf_sweep(cfg: SectionV | None = None, *, backend="sequential", n_jobs=1, **grid):
+    """Run the particle-filter sweep: :func:`pf_sweep_task` over :func:`pf_sweep_tasks`.
+
+    Parameters
+    ----------
+    cfg : SectionV, optional
+    backend, n_jobs
+        Passed to :func:`run_tasks` (the rows do not depend on them).
+    **grid
+        Keyword arguments of :func:`pf_sweep_tasks` (``sigmas``, ``kinds``, ``filters``,
+        ``particles``, ``bandwidth_scales``, ``roughening``, ``n_runs``, ``seed``).
+
+    Returns
+    -------
+    list of dict
+        The tidy rows of every task, in task order (ready for ``pandas.DataFrame``).
+    """
+    tasks = pf_sweep_tasks(cfg, **grid)
+    return [row for rows in run_tasks(pf_sweep_task, tasks, backend=backend, n_jobs=n_jobs) for row in rows]
+
+
+def closest_pf_setting(rows, value=None):
+    """The sweep row whose mean error (62) is closest to the paper's PF value 3.0207.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows of :func:`pf_sweep`.
+    value : float, optional
+        Target (default: the paper's value, ``rows[i]["paper_value"]``).
+
+    Returns
+    -------
+    dict
+        The closest row, with ``inside_interval``: whether the target lies in its 95 % interval.
+
+    Notes
+    -----
+    On the default grid (:func:`pf_sweep` with ``n_runs=5``, seed ``cfg.seed``, 2026-12-15)
+    the closest setting was the bias-augmented PF with Musso's bandwidth (factor 1), 300
+    particles, sigma_v = 0.3 m/step, one-step prediction: 2.973 m [2.098, 3.848] (filtered
+    2.938 m). Only the augmented PF with Musso's h at sigma_v <= 0.3 came near or above 3 m
+    (2.69 to 5.65 m, with wide intervals: it loses track in some runs); every pose-model PF lay
+    between 0.67 and 1.62 m and every augmented PF with factor 0.3 or without jitter between
+    0.52 and 1.65 m. The hybrid PF/FIR (``filters=("PF/FIR",)``, 100 and 1000
+    particles) came closest at sigma_v = 0.1 with Musso's h and 1000 particles: 2.683 m
+    filtered. A 20-run check of the augmented PF with Musso's h (sigma_v 1, 0.3, 0.1; 300 and
+    1000 particles; filtered / predicted) gave 0.94 / 1.58 and 1.25 / 1.80 m at sigma_v = 1,
+    2.52 / 2.57 m [2.33, 2.80] and 4.27 / 4.28 m at 0.3, 3.58 / 3.58 m [1.82, 5.33] and
+    5.40 / 5.40 m at 0.1: values near 3 m come only from this mistuned filter losing track in
+    some runs, and move by metres with the setting.
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows: empty sweep")
+    target = rows[0]["paper_value"] if value is None else float(value)
+    best = min(rows, key=lambda r: abs(r["mean_error"] - target))
+    return {**best, "target": target, "distance": abs(best["mean_error"] - target),
+            "inside_interval": bool(best["low"] <= target <= best["high"])}
+
+
+def _smoothing_model_measurements(model, sc, rng):
+    """The scenario's bias-free measurements plus a bias s(t) drawn from the smoothing model (8)
+    of ``model`` (S(0) from its prior): data for which the augmented model is exact."""
+    R, T1, _ = sc.measurements.shape
+    S = model.initial_bias_std * rng.standard_normal((R, model.n_bias))
+    bias = np.empty((R, T1, 3))
+    for t in range(T1):
+        bias[:, t] = S[:, :3]
+        S = S @ model.bias_matrix.T + (model.bias_process_std * rng.standard_normal((R, 3))) @ model.bias_input_matrix.T
+    Z = sc.measurements.copy()
+    Z[..., :3] += bias
+    return Z
+
+
+def pf_bandwidth_study(cfg: SectionV | None = None, *, n_runs=10, seed=None, scales=(1.0, 0.3, 0.0),
+                       n_particles=None):
+    """Augmented-model PF against the augmented PCRLB for several kernel bandwidths.
+
+    Two data sets of the same true trajectories: the scenario's NLOS episodes (the bias is not
+    the smoothing model (8), so the augmented PCRLB is not a bound for it, only a reference),
+    and a bias drawn from (8) itself with the baseline's q_s (the model is exact and the PCRLB
+    is the bound). The EKF on the same model is the reference filter.
+
+    Parameters
+    ----------
+    cfg : SectionV, optional
+    n_runs : int
+    seed : int, optional
+        Default ``cfg.seed``; scenario, bias and particle-filter generators derive from it.
+    scales : sequence of float
+        Factors on Musso's bandwidth (0: no jitter).
+    n_particles : int, optional
+        Default ``cfg.pf_particles``.
+
+    Returns
+    -------
+    list of dict
+        ``data``, ``filter``, ``bandwidth_scale`` (None for the EKF), ``rmse`` (over runs and
+        t = 1..T, filtered), ``worst_run_rmse``, ``pcrlb_rmse`` (time average of the filtered
+        bound), ``ratio`` = rmse / pcrlb_rmse, ``mean_ess``.
+    """
+    from .estimators.bounds import posterior_crlb
+    from .estimators.kalman import ExtendedKalmanFilter
+    from .estimators.particle import configured_particle_filter
+    from .localization import baseline_model
+    from .scenario import simulate_localization
+
+    cfg = SectionV() if cfg is None else cfg
+    seed = cfg.seed if seed is None else int(seed)
+    model = baseline_model(cfg, "augmented")
+    nlos = simulate_localization(cfg, n_runs, np.random.default_rng(seed))
+    clean = simulate_localization(cfg, n_runs, np.random.default_rng(seed), with_sensor_bias=False)
+    data = {"scenario NLOS episodes": nlos.measurements,
+            "bias drawn from (8)": _smoothing_model_measurements(model, clean, np.random.default_rng(seed + 1))}
+    bound = posterior_crlb(model, nlos.states, nlos.inputs).average_position_rmse()
+    rows = []
+    for label, Z in data.items():
+        runs = [("EKF", None, ExtendedKalmanFilter(model).run(Z, nlos.inputs))]
+        for h in scales:
+            flt = configured_particle_filter(cfg, model, n_particles=n_particles, bandwidth_scale=float(h),
+                                             regularize=h > 0)
+            runs.append(("PF", float(h), flt.run(Z, nlos.inputs, np.random.default_rng(seed + 2))))
+        for name, h, est in runs:
+            err = est.position_error(nlos.states)[:, 1:]
+            rmse = float(np.sqrt(np.mean(err**2)))
+            rows.append({"data": label, "filter": name, "bandwidth_scale": h, "rmse": rmse,
+                         "worst_run_rmse": float(np.sqrt(np.mean(err**2, axis=1)).max()), "pcrlb_rmse": bound,
+                         "ratio": rmse / bound, "mean_ess": None if est.ess is None else float(est.ess.mean())})
+    return rows
+
+
+def hybrid_divergence_study(cfg: SectionV | None = None, *, n_runs=20, seed=None, scales=(1.0, 0.3),
+                            n_particles=None, large_error=3.0):
+    """Where and why the hybrid PF/FIR on the augmented model loses track, per kernel bandwidth.
+
+    Runs :class:`~nlos_repro.estimators.particle.HybridParticleFIRFilter` on the augmented model
+    over the configured scenario and locates the large errors: which runs, at which steps,
+    whether inside NLOS episodes, how wrong the estimated bias s(t) is there, and how often the
+    FIR recovery fired.
+
+    Returns
+    -------
+    list of dict
+        One row per factor: ``bandwidth_scale``, ``rmse``, ``run_rmse`` (list, per run),
+        ``worst_run``, ``first_large_error_step`` (per run, None if E_r stays below
+        ``large_error`` m), ``share_large_in_nlos`` (fraction of the steps with
+        E_r > ``large_error`` at which some receiver is in NLOS), ``bias_error_nlos`` and
+        ``bias_error_los`` (mean norm of s_hat(t) - s(t), ns, over NLOS / LOS steps),
+        ``resets_per_run`` and ``reset_steps`` (per run).
+    """
+    from .estimators.particle import configured_particle_filter
+    from .localization import baseline_model
+    from .scenario import simulate_localization
+
+    cfg = SectionV() if cfg is None else cfg
+    seed = cfg.seed if seed is None else int(seed)
+    model = baseline_model(cfg, "augmented")
+    sc = simulate_localization(cfg, n_runs, np.random.default_rng(seed))
+    in_nlos = np.linalg.norm(sc.sensor_bias, axis=-1) > 1e-9  # (T+1,)
+    rows = []
+    for h in scales:
+        flt = configured_particle_filter(cfg, model, hybrid=True, n_particles=n_particles,
+                                         bandwidth_scale=float(h), regularize=h > 0)
+        est = flt.run(sc.measurements, sc.inputs, np.random.default_rng(seed + 2))
+        err = est.position_error(sc.states)
+        per_run = np.sqrt(np.mean(err[:, 1:] ** 2, axis=1))
+        large = err[:, 1:] > large_error
+        first = [int(np.argmax(r)) + 1 if r.any() else None for r in large]
+        bias_err = np.linalg.norm(est.states[..., model.bias_slice][..., :3] - sc.sensor_bias, axis=-1)[:, 1:]
+        nl = in_nlos[1:]
+        rows.append({"bandwidth_scale": float(h), "rmse": float(np.sqrt(np.mean(err[:, 1:] ** 2))),
+                     "run_rmse": per_run.tolist(), "worst_run": int(np.argmax(per_run)),
+                     "first_large_error_step": first,
+                     "share_large_in_nlos": float(large[:, nl].sum() / max(large.sum(), 1)),
+                     "bias_error_nlos": float(bias_err[:, nl].mean()), "bias_error_los": float(bias_err[:, ~nl].mean()),
+                     "resets_per_run": float(est.recovered.sum(axis=1).mean()),
+                     "reset_steps": [np.flatnonzero(r).tolist() for r in est.recovered]})
+    return rows

@@ -80,6 +80,13 @@ class FuzzyHinfFilter:
         self.ts = ts
         self.gains = gains
         self.premise = premise
+        # Rule matrices stacked side by side, so that the blends of (15) are two matrix
+        # products per step: sum_i alpha_i M_i v = alpha (v M^T) with (v M^T) of shape (R, J, k).
+        nz, p = system.C_bar.shape[1], system.B_bar.shape[2]
+        self._C_stack = np.ascontiguousarray(system.C_bar.transpose(2, 0, 1).reshape(n, J * nz))  # (n, J nz)
+        self._B_stack = np.ascontiguousarray(system.B_bar.transpose(2, 0, 1).reshape(p, J * n))   # (p, J n)
+        self._L_stack = np.ascontiguousarray(gains.transpose(2, 0, 1).reshape(nz, J * n))         # (nz, J n)
+        self._A_T = np.ascontiguousarray(system.A_bar.T)
 
     def step(self, x_hat, z, u):
         """One step of (15) for all runs.
@@ -107,12 +114,14 @@ class FuzzyHinfFilter:
         if self.premise == "measured_heading":
             premise[:, 2] = z[:, 3]
         alpha = self.ts.memberships(premise)
-        z_hat = np.einsum("rj,jkl,rl->rk", alpha, sys.C_bar, x_hat) + alpha @ sys.c_offset
+        R, J, n = x_hat.shape[0], alpha.shape[1], sys.n_states
+        a = alpha[:, None, :]
+        z_hat = (a @ (x_hat @ self._C_stack).reshape(R, J, -1))[:, 0] + alpha @ sys.c_offset
         innovation = z - z_hat
         x_next = (
-            x_hat @ sys.A_bar.T
-            + np.einsum("rj,jkl,rl->rk", alpha, sys.B_bar, u)
-            + np.einsum("rj,jkl,rl->rk", alpha, self.gains, innovation)
+            x_hat @ self._A_T
+            + (a @ (u @ self._B_stack).reshape(R, J, n))[:, 0]
+            + (a @ (innovation @ self._L_stack).reshape(R, J, n))[:, 0]
         )
         return x_next, innovation, alpha
 

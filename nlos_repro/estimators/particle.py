@@ -42,6 +42,36 @@ over the K poses of the window by Gauss-Newton (Levenberg-damped), started from 
 search of the TDOA misfit over the room at each time and the measured heading. It uses no
 prior and nothing from the particle filter, which is what makes it a recovery device.
 
+Kernel bandwidth (issue 10, item 6)
+-----------------------------------
+``bandwidth_scale`` multiplies Musso's h, and ``kernel_scales`` gives one factor per state
+dimension (kernel covariance h^2 diag(k) Sigma diag(k)). The configured baseline
+(:func:`configured_particle_filter`, ``SectionV.pf_bandwidth_scale``) uses 0.3 x h, because
+Musso's h, optimal for a unimodal Gaussian posterior, breaks the filter on the 15-state
+bias-augmented model. Measured with :func:`nlos_repro.sweeps.pf_bandwidth_study` (10 runs,
+1000 particles, seed ``cfg.seed``, on 2026-12-15): on data whose bias is drawn from the
+smoothing model (8) itself, so that the augmented model is exact and its PCRLB (0.397 m
+filtered) a bound, the EKF has RMSE/PCRLB 1.00, the PF 4.24 with Musso's h, 1.25 with
+0.3 h and 1.22 without jitter; on the scenario's NLOS episodes 6.61, 2.75 and 2.65 (EKF
+2.48). Factors 0.1-0.5 were indistinguishable within the Monte Carlo error in a 10-run
+screen; the pose-model PF does not respond to the factor. The effective sample size after
+the update is about 1.4 % of N whatever the kernel and N (14 of 1000, 40 of 3000, 129 of
+10000 on the augmented model): the likelihood is much narrower than the one-step predicted
+cloud (PCRLB filtered 0.40 m against predicted 1.47 m), so every step resamples and the
+low ESS is a property of the problem, not of the tuning; more particles (3000, 10000) did not
+lower the RMSE. The ``resample_threshold`` therefore changes nothing at 0.1 to 1.
+
+Why the hybrid PF/FIR diverged on the augmented model
+-----------------------------------------------------
+:func:`nlos_repro.sweeps.hybrid_divergence_study` (20 runs, 1000 particles, seed
+``cfg.seed``): with Musso's h the RMSE is 1.75 m and the worst run 2.62 m; 78 % of the steps
+with E_r > 3 m fall in NLOS episodes, and the estimated bias s(t) is off by 5.0 ns on
+average even in LOS (9.5 ns in NLOS): the kernel, applied at every step, makes the 12 bias
+states wander along the weakly observable bias/position direction, and the position takes
+up the difference. The FIR recovery cannot help, because the failure test asks whether
+*some* particle explains Z(t), and with a diffuse bias cloud one always does (1.35 resets
+per run, most at t = 0). With 0.3 h: RMSE 1.09 m, worst run 1.32 m, bias error 1.5 ns in LOS.
+
 All arrays carry the Monte Carlo run axis in front: particles are (R, N, n), and every
 random draw comes from the explicit :class:`numpy.random.Generator` passed to ``run``.
 """
@@ -62,6 +92,7 @@ __all__ = [
     "rpf_bandwidth",
     "effective_sample_size",
     "finite_memory_pose_estimate",
+    "configured_particle_filter",
     "DEFAULT_PARTICLES",
     "DEFAULT_RESAMPLE_THRESHOLD",
 ]
@@ -93,6 +124,12 @@ class RegularizedParticleFilter:
     jitter : float, optional
         Relative diagonal loading of the empirical covariance before its Cholesky
         factorisation (default 1e-9 of its mean diagonal).
+    kernel_scales : array_like, shape (n,), optional
+        Per-dimension factors k_i of the kernel: the jitter is h diag(k) D e, so the kernel
+        covariance is h^2 diag(k) Sigma diag(k) (Sigma the weighted sample covariance).
+        Default: all ones (Musso's kernel). Dimensions with k_i = 0 are not jittered, and the
+        optimal bandwidth h of :func:`rpf_bandwidth` is taken for the number of jittered
+        dimensions (the Musso kernel of their marginal).
 
     Notes
     -----
@@ -104,7 +141,7 @@ class RegularizedParticleFilter:
     _has_recovery = False
 
     def __init__(self, model, n_particles=DEFAULT_PARTICLES, *, resample_threshold=DEFAULT_RESAMPLE_THRESHOLD,
-                 regularize=True, bandwidth_scale=1.0, jitter=1e-9):
+                 regularize=True, bandwidth_scale=1.0, jitter=1e-9, kernel_scales=None):
         if not isinstance(model, AdditiveGaussianModel):
             raise TypeError(f"model: expected an AdditiveGaussianModel (e.g. LocalizationModel), "
                             f"got {type(model).__name__}")
@@ -120,7 +157,17 @@ class RegularizedParticleFilter:
         self.regularize = bool(regularize)
         self.bandwidth_scale = float(bandwidth_scale)
         self.jitter = float(jitter)
-        self.bandwidth = rpf_bandwidth(model.n_states, self.n_particles) * self.bandwidth_scale
+        if kernel_scales is None:
+            k = np.ones(model.n_states)
+        else:
+            k = np.array(kernel_scales, dtype=float)
+            if k.shape != (model.n_states,):
+                raise ValueError(f"kernel_scales: expected shape ({model.n_states},), got {k.shape}")
+            if not np.all(np.isfinite(k)) or np.any(k < 0):
+                raise ValueError(f"kernel_scales: factors must be non-negative and finite, got {k.tolist()}")
+        self.kernel_scales = k
+        n_kernel = int(np.count_nonzero(k))
+        self.bandwidth = (rpf_bandwidth(n_kernel, self.n_particles) * self.bandwidth_scale) if n_kernel else 0.0
         self._whitening = model.noise_whitening
 
     def run(self, measurements, inputs, rng):
@@ -203,7 +250,7 @@ class RegularizedParticleFilter:
             load = self.jitter * np.trace(cov, axis1=1, axis2=2) / n + 1e-300
             D = np.linalg.cholesky(cov + load[:, None, None] * np.eye(n))
             eps = rng.standard_normal(new.shape)
-            new = new + self.bandwidth * np.einsum("rij,rnj->rni", D, eps)
+            new = new + (self.bandwidth * self.kernel_scales) * np.einsum("rij,rnj->rni", D, eps)
         return new
 
 
@@ -269,6 +316,36 @@ class HybridParticleFIRFilter(RegularizedParticleFilter):
 
 
 # ============================================================================ functions
+
+
+def configured_particle_filter(cfg, model, *, hybrid=False, n_particles=None, **overrides):
+    """The particle-filter baseline as configured: ``cfg.pf_*`` fields, any of them overridable.
+
+    Parameters
+    ----------
+    cfg : nlos_repro.config.SectionV
+        Supplies ``pf_particles``, ``pf_resample_threshold``, ``pf_regularize`` and
+        ``pf_bandwidth_scale``.
+    model : LocalizationModel
+        E.g. :func:`nlos_repro.localization.baseline_model` (``"pose"`` or ``"augmented"``).
+    hybrid : bool, optional
+        :class:`HybridParticleFIRFilter` instead of :class:`RegularizedParticleFilter`.
+    n_particles : int, optional
+        Overrides ``cfg.pf_particles``.
+    **overrides
+        Keyword arguments of the filter (e.g. ``bandwidth_scale``, ``kernel_scales``,
+        ``resample_threshold``), over the configured ones.
+
+    Returns
+    -------
+    RegularizedParticleFilter or HybridParticleFIRFilter
+    """
+    kwargs = {"resample_threshold": cfg.pf_resample_threshold, "regularize": cfg.pf_regularize,
+              "bandwidth_scale": cfg.pf_bandwidth_scale}
+    kwargs.update(overrides)
+    n = cfg.pf_particles if n_particles is None else n_particles
+    cls = HybridParticleFIRFilter if hybrid else RegularizedParticleFilter
+    return cls(model, n, **kwargs)
 
 
 def systematic_resample(weights, rng):

@@ -261,7 +261,10 @@ def design_theorem1(
        reduce to those of the distinct rules.
 
     The tests check numerically that the three ``share_gains`` levels give the
-    same rho*.  If A_bar or H_bar varied with the rule, only item 2 would hold
+    same rho*.  They differ in cost: on the Section V system of notebook 02
+    ``benchmarks/bench_theorem1.py`` measured the default (9 LMIs) about 16 times
+    faster than ``"output"`` (81 LMIs) and 144 times faster than ``False``
+    (729 LMIs) under steady load (its docstring gives the runs and the caveats).  If A_bar or H_bar varied with the rule, only item 2 would hold
     (with "identical" meaning identical (A_i, H_i, C_i)); this function
     requires them common, as in (11).
     """

@@ -79,3 +79,44 @@ def test_bad_input(linear_case):
         f.run(np.zeros((2, 11, 4)), np.zeros((2, 11, 2)), np.zeros(15))
     with pytest.raises(ValueError, match="x0_hat"):
         f.run(np.zeros((2, 11, 4)), np.zeros((2, 10, 2)), np.zeros(14))
+
+
+def _reference_run(fs, ts, L, Z, U, x0):
+    """The straightforward implementation of (15) with one einsum per blend (the old, slower code)."""
+    R, T1, _ = Z.shape
+    pred = np.empty((R, T1, fs.n_states))
+    innov = np.empty((R, T1, 4))
+    pred[:, 0] = x0
+    for t in range(T1):
+        x = pred[:, t]
+        alpha = ts.memberships(x[:, fs.pose_slice])
+        z_hat = np.einsum("rj,jkl,rl->rk", alpha, fs.C_bar, x) + alpha @ fs.c_offset
+        innov[:, t] = Z[:, t] - z_hat
+        if t < T1 - 1:
+            pred[:, t + 1] = (x @ fs.A_bar.T + np.einsum("rj,jkl,rl->rk", alpha, fs.B_bar, U[:, t])
+                              + np.einsum("rj,jkl,rl->rk", alpha, L, innov[:, t]))
+    return pred, innov
+
+
+def test_fast_blends_match_the_reference_implementation():
+    """The stacked-matrix blends of FuzzyHinfFilter.step give the einsum reference to 1e-12,
+    with distinct gains per rule (so that a mix-up of rules or axes would show)."""
+    from nlos_repro.scenario import simulate_localization
+
+    ts = fuzzy.build_ts_model(CFG, n_grid=41)
+    fs = augmented.filter_system(CFG, ts)
+    rng = np.random.default_rng(21)
+    A, C = fs.A_bar, fs.C_bar.mean(axis=0)
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, fs.H_bar @ fs.H_bar.T + 1e-6 * np.eye(15), np.eye(4))
+    L = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + np.eye(4)) * (1 + 0.02 * rng.normal(size=(27, 15, 4)))
+    sc = simulate_localization(dataclasses.replace(CFG, horizon=60, nlos_episodes=((2, 10.0, 40.0, 3.0),),
+                                                   actuator_episodes=()), 5,
+                               np.random.default_rng(22))
+    x0 = np.zeros(15)
+    x0[12:] = CFG.x0_hat
+    out = FuzzyHinfFilter(fs, ts, L).run(sc.measurements, sc.inputs, x0)
+    pred, innov = _reference_run(fs, ts, L, sc.measurements, sc.inputs, x0)
+    assert np.all(np.isfinite(pred))
+    scale = np.abs(pred).max()
+    np.testing.assert_allclose(out.predicted, pred, rtol=0, atol=1e-12 * max(scale, 1.0))
+    np.testing.assert_allclose(out.innovations, innov, rtol=0, atol=1e-12 * max(np.abs(innov).max(), 1.0))

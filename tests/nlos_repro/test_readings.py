@@ -1,5 +1,7 @@
 """The reading space of the localization claims."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,27 @@ def test_random_nlos_realisations_are_seeded_inside_the_horizon_and_give_an_inte
     assert s.n == 3 and s.low < s.mean < s.high and len(study["episodes"]) == 3
     with pytest.raises(ValueError, match="n_realisations"):
         readings.nlos_realisations(cfg, designs, ts, 1, 2, np.random.default_rng(5))
+
+
+def test_measurement_readings_change_the_tdoa_noise_and_the_nlos_episodes_only(setup):
+    cfg = setup[0]
+    picks = dict(readings.measurement_readings(cfg))
+    noisy = picks["sigma_v = 1 m/step, TDOA noise x3"]
+    assert noisy["sigma_n"][:3] == tuple(3 * x for x in cfg.sigma_n[:3]) and noisy["sigma_n"][3] == cfg.sigma_n[3]
+    ((r, a, b, e),) = picks["NLOS excess x2"]["nlos_episodes"]
+    assert (r, a, b, e) == (2, 10.0, 30.0, 4.0)
+    ((r, a, b, e),) = picks["NLOS duty x1.5"]["nlos_episodes"]
+    assert (a, b) == (5.0, 35.0) and e == 2.0                     # stretched about its centre
+    with pytest.raises(ValueError, match="nlos_episodes"):       # stretched out of [0, horizon]: refused
+        dataclasses.replace(cfg, **dict(readings.measurement_readings(cfg, nlos_duty_scale=4.0))["NLOS duty x4"])
+
+
+def test_nlos_realisations_give_the_ratio_to_each_realisation_oracle_bound(setup):
+    cfg, ts, designs = setup
+    study = readings.nlos_realisations(cfg, designs, ts, 2, 2, np.random.default_rng(5), n_particles=30,
+                                       filters=("EKF", "NLOS-aware EKF"))
+    ratio = study["oracle_ratio"]
+    assert set(ratio) == {"EKF pose (filtered)", "NLOS-aware EKF pose (filtered)"}
+    per_row = [r["rmse"]["EKF pose (filtered)"] / r["bounds"]["oracle PCRLB filtered, RMSE"] for r in study["rows"]]
+    assert ratio["EKF pose (filtered)"].mean == pytest.approx(np.mean(per_row)) and ratio["EKF pose (filtered)"].n == 2
+    assert all(r["bounds"]["oracle PCRLB filtered, RMSE"] >= r["bounds"]["PCRLB filtered, RMSE"] for r in study["rows"])
