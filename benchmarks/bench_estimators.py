@@ -182,13 +182,13 @@ def pf_tuning_table(cfg, n_runs, seed):
     and on data whose bias follows the smoothing model (8), where the PCRLB is a bound."""
     from nlos_repro.estimators.particle import configured_particle_filter
     from nlos_repro.localization import baseline_model
-    from nlos_repro.sweeps import _smoothing_model_measurements
+    from nlos_repro.readings import smoothing_model_measurements
 
     model = baseline_model(cfg, "augmented")
     sc = simulate_localization(cfg, n_runs, np.random.default_rng(cfg.seed))
     clean = simulate_localization(cfg, n_runs, np.random.default_rng(cfg.seed), with_sensor_bias=False)
     data = {"NLOS episodes": sc.measurements,
-            "bias from (8)": _smoothing_model_measurements(model, clean, np.random.default_rng(cfg.seed + 1))}
+            "bias from (8)": smoothing_model_measurements(model, clean, np.random.default_rng(cfg.seed + 1))}
     bound = posterior_crlb(model, sc.states, sc.inputs).average_position_rmse()
     print(f"\nAugmented PF tuning: {n_runs} runs, RMSE (filtered, t = 1..T) / augmented PCRLB {bound:.4f} m")
     print(f"{'option':30s} " + " ".join(f"{k + ' RMSE':>19s} {'ratio':>6s} {'ESS':>5s}" for k in data))

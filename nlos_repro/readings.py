@@ -29,7 +29,7 @@ from .localization import FilterDesign, baseline_model, pose_errors, run_baselin
 from .scenario import nlos_directions, random_nlos_episodes, simulate_localization
 
 __all__ = ["SIGMA_V_READINGS", "noise_readings", "measurement_readings", "reading_row", "reading_space",
-           "nlos_realisations"]
+           "nlos_realisations", "smoothing_model_measurements", "smoothing_bias_row"]
 
 #: Standard deviations of the position disturbance v_1, v_2 (m per step) swept: as printed first.
 SIGMA_V_READINGS = (1.0, 0.3, 0.1, 0.03)
@@ -138,6 +138,75 @@ def reading_row(cfg: SectionV, designs: dict, ts, changes: dict, n_runs: int, rn
         out["bounds"]["oracle PCRLB predicted, RMSE"] = ob.average_position_rmse(predicted=True)
         out["rmse"] = {k: float(np.sqrt(np.mean(v[:, 1:] ** 2))) for k, v in errors.items()}
     return out
+
+
+def smoothing_model_measurements(model, sc, rng):
+    """The scenario's bias-free measurements plus a TDOA bias s(t) drawn from the smoothing model (8).
+
+    Parameters
+    ----------
+    model : nlos_repro.estimators.kalman.LocalizationModel
+        The bias-augmented model (``kind="augmented"``): its smoothing matrices, drive q_s and
+        prior of S(0) generate the bias (one draw per run).
+    sc : Scenario
+        Simulated without the sensor bias (``with_sensor_bias=False``).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    numpy.ndarray, shape (R, T+1, 4)
+        Measurements for which the augmented model is exact.
+    """
+    if getattr(model, "n_bias", 0) == 0:
+        raise ValueError("model: needs the bias-augmented state model (kind='augmented')")
+    R, T1, _ = sc.measurements.shape
+    S = model.initial_bias_std * rng.standard_normal((R, model.n_bias))
+    bias = np.empty((R, T1, 3))
+    for t in range(T1):
+        bias[:, t] = S[:, :3]
+        S = S @ model.bias_matrix.T + (model.bias_process_std * rng.standard_normal((R, 3))) @ model.bias_input_matrix.T
+    Z = sc.measurements.copy()
+    Z[..., :3] += bias
+    return Z
+
+
+def smoothing_bias_row(cfg: SectionV, designs: dict, ts, n_runs: int, rng: np.random.Generator, *, n_particles=None,
+                       filters=("EKF", "PF")) -> dict:
+    """The reading of the bias generator: TDOA biases drawn from the paper's smoothing model (8).
+
+    The same experiment as :func:`reading_row` on the configuration as it is, except that the
+    sensor bias is not the configured NLOS episodes but a draw of (8) per run
+    (:func:`smoothing_model_measurements`), i.e. the bias model filter (15) with the smoothing
+    model assumes. Bounds: the bias-free PCRLB (as in every reading) and the PCRLB of the
+    augmented model, which is exact for these data.
+
+    Returns
+    -------
+    dict
+        As :func:`reading_row`, with the extra bound rows ``augmented PCRLB predicted/filtered,
+        RMSE``.
+    """
+    for name, d in designs.items():
+        if not isinstance(d, FilterDesign):
+            raise TypeError(f"designs[{name!r}]: expected a FilterDesign, got {type(d).__name__}")
+    scenario_rng, bias_rng, filter_rng = rng.spawn(3)
+    clean = simulate_localization(cfg, n_runs, scenario_rng, with_sensor_bias=False)
+    aug = baseline_model(cfg, "augmented")
+    sc = dataclasses.replace(clean, measurements=smoothing_model_measurements(aug, clean, bias_rng))
+    hinf = {name: (d, run_hinf(cfg, d, ts, sc)) for name, d in designs.items()}
+    base = run_baselines(cfg, sc, filter_rng, filters=tuple(filters), kinds=("pose",), n_particles=n_particles)
+    errors = pose_errors(sc, hinf, base)
+    bound = posterior_crlb(baseline_model(cfg, "pose"), sc.states, sc.inputs)
+    bound_aug = posterior_crlb(aug, sc.states, sc.inputs)
+    return {
+        "filters": {k: t_interval(np.mean(v[:, 1:], axis=1)) for k, v in errors.items()},
+        "bounds": {"PCRLB predicted, RMSE": bound.average_position_rmse(predicted=True),
+                   "PCRLB filtered, RMSE": bound.average_position_rmse(),
+                   "PCRLB predicted, mean-error form": bound.average_gaussian_mean_error(predicted=True),
+                   "PCRLB filtered, mean-error form": bound.average_gaussian_mean_error(),
+                   "augmented PCRLB predicted, RMSE": bound_aug.average_position_rmse(predicted=True),
+                   "augmented PCRLB filtered, RMSE": bound_aug.average_position_rmse()},
+    }
 
 
 def reading_space(cfg: SectionV, designs: dict, ts, n_runs: int, rng: np.random.Generator, *, readings=None,

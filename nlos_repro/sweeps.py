@@ -374,20 +374,6 @@ def closest_pf_setting(rows, value=None):
             "inside_interval": bool(best["low"] <= target <= best["high"])}
 
 
-def _smoothing_model_measurements(model, sc, rng):
-    """The scenario's bias-free measurements plus a bias s(t) drawn from the smoothing model (8)
-    of ``model`` (S(0) from its prior): data for which the augmented model is exact."""
-    R, T1, _ = sc.measurements.shape
-    S = model.initial_bias_std * rng.standard_normal((R, model.n_bias))
-    bias = np.empty((R, T1, 3))
-    for t in range(T1):
-        bias[:, t] = S[:, :3]
-        S = S @ model.bias_matrix.T + (model.bias_process_std * rng.standard_normal((R, 3))) @ model.bias_input_matrix.T
-    Z = sc.measurements.copy()
-    Z[..., :3] += bias
-    return Z
-
-
 def pf_bandwidth_study(cfg: SectionV | None = None, *, n_runs=10, seed=None, scales=(1.0, 0.3, 0.0),
                        n_particles=None):
     """Augmented-model PF against the augmented PCRLB for several kernel bandwidths.
@@ -419,6 +405,7 @@ def pf_bandwidth_study(cfg: SectionV | None = None, *, n_runs=10, seed=None, sca
     from .estimators.kalman import ExtendedKalmanFilter
     from .estimators.particle import configured_particle_filter
     from .localization import baseline_model
+    from .readings import smoothing_model_measurements
     from .scenario import simulate_localization
 
     cfg = SectionV() if cfg is None else cfg
@@ -427,7 +414,7 @@ def pf_bandwidth_study(cfg: SectionV | None = None, *, n_runs=10, seed=None, sca
     nlos = simulate_localization(cfg, n_runs, np.random.default_rng(seed))
     clean = simulate_localization(cfg, n_runs, np.random.default_rng(seed), with_sensor_bias=False)
     data = {"scenario NLOS episodes": nlos.measurements,
-            "bias drawn from (8)": _smoothing_model_measurements(model, clean, np.random.default_rng(seed + 1))}
+            "bias drawn from (8)": smoothing_model_measurements(model, clean, np.random.default_rng(seed + 1))}
     bound = posterior_crlb(model, nlos.states, nlos.inputs).average_position_rmse()
     rows = []
     for label, Z in data.items():

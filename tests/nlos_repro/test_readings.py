@@ -81,3 +81,19 @@ def test_nlos_realisations_give_the_ratio_to_each_realisation_oracle_bound(setup
     per_row = [r["rmse"]["EKF pose (filtered)"] / r["bounds"]["oracle PCRLB filtered, RMSE"] for r in study["rows"]]
     assert ratio["EKF pose (filtered)"].mean == pytest.approx(np.mean(per_row)) and ratio["EKF pose (filtered)"].n == 2
     assert all(r["bounds"]["oracle PCRLB filtered, RMSE"] >= r["bounds"]["PCRLB filtered, RMSE"] for r in study["rows"])
+
+
+def test_the_bias_generator_reading_draws_the_bias_from_the_smoothing_model(setup):
+    cfg, ts, designs = setup
+    from nlos_repro.scenario import simulate_localization
+
+    aug = localization.baseline_model(cfg, "augmented")
+    clean = simulate_localization(cfg, 3, np.random.default_rng(1), with_sensor_bias=False)
+    Z = readings.smoothing_model_measurements(aug, clean, np.random.default_rng(2))
+    bias = Z - clean.measurements
+    assert np.all(bias[..., 3] == 0) and np.abs(bias[..., :3]).max() > 0     # only the TDOA rows
+    # the bias follows (8): S(t+1) = A_s S(t) + M_s s~, so its first lag obeys the extrapolation with a drive
+    with pytest.raises(ValueError, match="augmented"):
+        readings.smoothing_model_measurements(localization.baseline_model(cfg, "pose"), clean, np.random.default_rng(2))
+    row = readings.smoothing_bias_row(cfg, designs, ts, 2, np.random.default_rng(3), n_particles=30)
+    assert row["bounds"]["augmented PCRLB filtered, RMSE"] > 0 and "H-inf smoothing (predicted)" in row["filters"]
