@@ -30,7 +30,8 @@ Rules
   absorbs, over the delays, delay kinds, operator grips and layers of the delay study
   (:mod:`teleop_sanfis.channel`), must stay above ``-cfg.channel_energy_tolerance``
   (:func:`repro_core.claims.judge_threshold`). Headline: the paper's coupling (no passivity layer),
-  worst case over the runs; then the wave-variable layer, worst case; then every run.
+  worst case over the runs; then every run of it. The wave-variable and time-domain passivity
+  layers (beyond the paper) are notes with their energy, stability and tracking cost.
 """
 
 from __future__ import annotations
@@ -356,6 +357,7 @@ def passivity_claim(rows, cfg, *, page, cell_tag):
     tol = cfg.channel_energy_tolerance
     plain = [r for r in rows if r["layer"] == "plain"]
     wave = [r for r in rows if r["layer"] == "wave"]
+    tdpa = [r for r in rows if r["layer"] == "tdpa"]
     if not plain:
         raise ValueError("rows: the delay study must include the plain coupling (the paper's scheme)")
 
@@ -365,7 +367,7 @@ def passivity_claim(rows, cfg, *, page, cell_tag):
     readings = [Reading(f"paper's coupling (no passivity layer), worst over delays {span(plain)} s",
                         min(r["min_energy_J"] for r in plain), None,
                         f"{sum(r['diverged'] for r in plain)} of {len(plain)} runs diverged")]
-    for r in plain:  # the readings are the paper's scheme only; the wave layer is beyond the paper (note)
+    for r in plain:  # the readings are the paper's scheme only; the wave and TDPA layers are beyond the paper (notes)
         note = (f"diverged at {r['divergence_time_s']:g} s" if r["diverged"]
                 else f"bounded, max |q_m| = {r['max_abs_q_m_m']:.3g} m")
         readings.append(Reading(f"{r['layer']}, {r['kind']} delay {r['delay_s']:g} s, operator {r['grip']}",
@@ -389,8 +391,32 @@ def passivity_claim(rows, cfg, *, page, cell_tag):
     if wave:
         note.append(f"the wave-variable layer, which the paper does not have, keeps E >= {min(r['min_energy_J'] for r in wave):.3g} J "
                     f"and {'every run bounded' if not any(r['diverged'] for r in wave) else 'some runs diverge'}")
+    if tdpa:
+        leak = max(r["tdpa_leak_J"] for r in tdpa)
+        note.append(f"the time-domain passivity observer/controller, also beyond the paper, keeps E >= "
+                    f"{min(r['min_energy_J'] for r in tdpa):.3g} J (its start-up floor lets at most {leak:.3g} J past "
+                    f"the observers) and {'every run bounded' if not any(r['diverged'] for r in tdpa) else 'some runs diverge'}")
+        cost = _tracking_at_largest_delay(rows)
+        if cost:
+            note.append("the price is tracking: RMS master-slave position error at the largest delay (operator "
+                        "holding, constant delay) " + ", ".join(f"{layer} {v:.3g} rad" for layer, v in cost))
+    if wave or tdpa:
+        note.append("these layers are beyond the paper and do not change the verdict on its claim")
     verdict = verdict.with_note("; ".join(note))
     ours = (f"min E: plain {readings[0].value:.3g} J"
             + (f", wave {min(r['min_energy_J'] for r in wave):.3g} J" if wave else "")
+            + (f", TDPA {min(r['min_energy_J'] for r in tdpa):.3g} J" if tdpa else "")
             + f"; plain runs diverged: {sum(r['diverged'] for r in plain)}/{len(plain)}")
     return Claim(paper, verdict, tuple(readings), ours, page, cell_tag)
+
+
+def _tracking_at_largest_delay(rows):
+    """``[(layer, rms_position_error_rad)]`` of the held, constant-delay runs at the largest delay."""
+    sel = [r for r in rows if r["grip"] == "held" and r["kind"] == "constant"
+           and r.get("rms_position_error_rad") is not None]
+    if not sel:
+        return []
+    largest = max(r["delay_s"] for r in sel)
+    order = {"plain": 0, "wave": 1, "tdpa": 2}
+    return [(r["layer"], r["rms_position_error_rad"])
+            for r in sorted((r for r in sel if r["delay_s"] == largest), key=lambda r: order.get(r["layer"], 9))]

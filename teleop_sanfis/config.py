@@ -199,6 +199,13 @@ class TeleopConfig(FrozenConfig):
     channel_release_time : float
         Time (s) at which the operator lets go of the device in the ``"released"`` runs of
         the delay study.
+    tdpa_master_damping_max : float
+        Upper limit (N m s/rad) of the master-side passivity controller's parallel damper
+        ``alpha`` (time-domain passivity layer ``"tdpa"`` of :mod:`teleop_sanfis.channel`).
+    tdpa_slave_transmission_min : float
+        Floor, in [0, 1), of the share ``s = 1 / (1 + beta K_s)`` of the servo error that the
+        slave-side series damper ``beta`` lets through (0: the damper may open the servo
+        entirely; a floor lets at most ``h P(s_min)`` per step leak past the observer).
     seed : int
         Root seed; seed ``k`` of the Monte Carlo uses ``numpy.random.default_rng([seed, k])``.
     """
@@ -291,6 +298,8 @@ class TeleopConfig(FrozenConfig):
     channel_study_horizon: float = 20.0
     channel_energy_tolerance: float = 1e-9
     channel_release_time: float = 10.0
+    tdpa_master_damping_max: float = 1.0e6
+    tdpa_slave_transmission_min: float = 1.0e-4
     seed: int = 2020
 
     def _check(self):
@@ -575,6 +584,24 @@ def deviations(cfg: TeleopConfig | None = None) -> list[Deviation]:
             "at the slave) keeps the study linear and fast; the full plant is not run with a delay.",
         ),
         Deviation(
+            "tdpa_master_damping_max, tdpa_slave_transmission_min", "Sec. 1 (ref [6]), Lemma 1",
+            "ref [6] (time-domain passivity) is cited, no observer, controller, damper or limit is given",
+            f"third channel layer 'tdpa' (Hannaford & Ryu 2002; Ryu, Artigas & Preusche 2010) on the channel "
+            f"two-port of the study: per axis and port, rectangle-rule energy observers split into energy in and "
+            f"out; the input energy of each side travels with the packets; a parallel damper alpha <= "
+            f"{cfg.tdpa_master_damping_max:g} N m s/rad on F_m at the master and a series damper on the received "
+            f"flow at the slave (passing a share s >= {cfg.tdpa_slave_transmission_min:g} of the servo error) "
+            "dissipate the observed deficit, so that the output energy of each port stays within the delayed "
+            "input energy of the other; the tracking cost of every layer is the RMS of the wheel angle minus the "
+            f"angle the master commands over [0, {cfg.channel_release_time:g} s]",
+            "The channel's slave port delivers energy (F_s x_s) before the master has taken any in (F_m = 0 until "
+            "the slave has pushed), so with s_min = 0 the slave can never start from rest; a small floor lets a "
+            "bounded leak (h P(s_min) per step, counted in the rows) start the exchange. The master damper never "
+            "removes more than the received force, so its limit only matters for a vanishing x_m. Splitting "
+            "energy in and out with the input energy sent across is the standard two-port TDPA for "
+            "time-varying delay.",
+        ),
+        Deviation(
             "training_target, target_window, target_polyorder", "Sec. 4.4, (17)",
             "'the actual coordinate sensor data and desired angle data set is used SANFIS'; no target, no "
             "filtering stated",
@@ -633,6 +660,7 @@ _POSITIVE = (
     "training_level_max", "step_size", "convergence_band", "convergence_window", "training_convergence_tol",
     "target_window", "manoeuvre_ramp", "manoeuvre_hold", "settling_band", "settling_window",
     "channel_variation_period", "wave_impedance", "channel_study_horizon", "channel_release_time",
+    "tdpa_master_damping_max",
 )
 _NONNEGATIVE = (
     "human_damping", "human_tremor_std", "gamma_master_cross", "wheel_friction", "yaw_damping",
@@ -740,6 +768,9 @@ def _manoeuvres(cfg):
 
 
 def _channel(cfg):
+    require_number(cfg, "tdpa_slave_transmission_min", minimum=0.0, strict=False)
+    if not cfg.tdpa_slave_transmission_min < 1.0:
+        raise ConfigError("tdpa_slave_transmission_min", f"must lie in [0, 1), got {cfg.tdpa_slave_transmission_min!r}")
     if not 0.0 <= cfg.channel_delay_variation < 1.0:
         raise ConfigError("channel_delay_variation", f"must lie in [0, 1), got {cfg.channel_delay_variation!r}")
     try:

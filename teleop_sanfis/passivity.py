@@ -20,7 +20,10 @@ Passivity observer (Hannaford & Ryu 2002)
     ``E(n) = Delta T sum_{k<n} f(k)^T v(k)`` over sampled port variables: :func:`energy_integral`
     (any rule of :mod:`teleop_sanfis.quadrature`, rectangle by default, as Hannaford & Ryu) and
     the on-line :class:`PassivityObserver`. :func:`passivity_summary` reports the smallest
-    value reached and compares it with ``-gamma``.
+    value reached and compares it with ``-gamma``. :func:`port_energies` splits the same sum
+    into the energy that entered and the energy that left a port, the two running sums the
+    time-domain passivity controller of a delayed two-port needs (Ryu, Artigas & Preusche 2010;
+    used by the ``"tdpa"`` layer of :mod:`teleop_sanfis.channel`).
 Coupled teleoperator
     With the force feedback ``tau_m = -K_f Theta_s`` and ``tauhat_s = -K_s Theta_s - K_e e_s
     + dhat`` (``de_s/dt = Theta_s``), the storage ``S = 1/2 M_m |qd_m|^2 + 1/2 K_m |q_m|^2 +
@@ -45,6 +48,7 @@ __all__ = [
     "slave_storage",
     "check_force_feedback_gains",
     "energy_integral",
+    "port_energies",
     "PassivityObserver",
     "passivity_summary",
 ]
@@ -210,6 +214,43 @@ def energy_integral(flow, effort, h, rule="rectangle"):
         raise ValueError("flow and effort must be finite (no NaN or inf)")
     power = flow * effort if flow.ndim == 1 else np.sum(flow * effort, axis=1)
     return quadrature.cumulative(power, h, rule)
+
+
+def port_energies(flow, effort, h):
+    """Energy that entered and energy that left a port, by the rectangle rule.
+
+    ``E_in(n) = h sum_{k<n} max(P(k), 0)`` and ``E_out(n) = h sum_{k<n} max(-P(k), 0)`` with
+    the port power ``P(k) = flow(k)^T effort(k)`` (positive into the port), so that
+    ``E_in - E_out`` is Hannaford & Ryu's observer :func:`energy_integral` (rectangle rule)
+    and both sums are non-decreasing: the form the two-port time-domain passivity approach
+    transmits across a delayed channel (Ryu, Artigas & Preusche 2010).
+
+    Parameters
+    ----------
+    flow, effort : array_like, shape (n,) or (n, channels)
+        Equal shapes, finite; channels are summed into one port power.
+    h : float
+        Sampling period (s), positive.
+
+    Returns
+    -------
+    (e_in, e_out) : tuple of ndarray, shape (n + 1,)
+        Both 0 at the first entry; entry ``n`` includes the samples ``0 .. n - 1``.
+    """
+    flow = np.asarray(flow, dtype=float)
+    effort = np.asarray(effort, dtype=float)
+    if flow.shape != effort.shape:
+        raise ValueError(f"flow and effort must have the same shape, got {flow.shape} and {effort.shape}")
+    if flow.ndim not in (1, 2) or flow.shape[0] < 1:
+        raise ValueError(f"flow must have shape (n,) or (n, channels), got {flow.shape}")
+    if not (np.all(np.isfinite(flow)) and np.all(np.isfinite(effort))):
+        raise ValueError("flow and effort must be finite (no NaN or inf)")
+    if isinstance(h, bool) or not isinstance(h, int | float | np.floating) or not math.isfinite(h) or h <= 0:
+        raise ValueError(f"h must be a positive sampling period (s), got {h!r}")
+    power = flow * effort if flow.ndim == 1 else np.sum(flow * effort, axis=1)
+    zero = np.zeros(1)
+    return (np.concatenate([zero, h * np.cumsum(np.maximum(power, 0.0))]),
+            np.concatenate([zero, h * np.cumsum(np.maximum(-power, 0.0))]))
 
 
 class PassivityObserver:

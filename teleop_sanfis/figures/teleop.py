@@ -125,7 +125,7 @@ def passivity_figure(reports, t, cfg):
 
 
 def channel_figure(study, rows, cfg, delays=None):
-    """Channel energy over time and stability against delay, with and without the wave layer.
+    """Channel energy over time, stability and tracking against delay, for every channel layer.
 
     Parameters
     ----------
@@ -139,16 +139,21 @@ def channel_figure(study, rows, cfg, delays=None):
     Panels: (a), (b) the channel energy ``E(t) = int (F_m x_m - F_s x_s) dt`` (symmetric log
     scale) for constant delays with the operator holding the device and letting go at
     ``cfg.channel_release_time`` (dotted line); (c) the largest ``|q_m|`` over the run, in device
-    workspaces, against the delay (a cross marks a diverged run, frozen at the divergence bound).
+    workspaces, against the delay (a cross marks a diverged run, frozen at the divergence bound);
+    (d) the RMS master-slave position error over ``[0, cfg.channel_release_time]`` against the
+    delay, operator holding. Red: plain delayed coupling, blue: wave variables, green: the
+    time-domain passivity observer/controller (layers present in ``study`` only).
     """
     all_delays = sorted({spec[2] for spec in study.specs})
     delays = all_delays[-2:] if delays is None else list(delays)
-    colors = {"plain": "tab:red", "wave": "tab:blue"}
+    colors = {"plain": "tab:red", "wave": "tab:blue", "tdpa": "tab:green"}
+    layers = [layer for layer in colors if any(spec[0] == layer for spec in study.specs)]
     styles = dict(zip(delays, ("--", "-", ":", "-.")))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.6))
+    axes = axes.ravel()
     grips = sorted({spec[3] for spec in study.specs}, key=("held", "released").index)
     for ax, grip in zip(axes[:2], grips):
-        for layer in ("plain", "wave"):
+        for layer in layers:
             for d in delays:
                 try:
                     r = study.index(layer, "constant", d, grip)
@@ -165,7 +170,7 @@ def channel_figure(study, rows, cfg, delays=None):
         ax.legend(fontsize=7)
     ax = axes[2]
     markers = {"held": "o", "released": "s"}
-    for layer in ("plain", "wave"):
+    for layer in layers:
         for kind, ls in (("constant", "-"), ("varying", "--")):
             for grip in grips:
                 sel = [r for r in rows if r["layer"] == layer and r["kind"] == kind and r["grip"] == grip]
@@ -182,6 +187,19 @@ def channel_figure(study, rows, cfg, delays=None):
     ax.set(xlabel="one-way delay T (s)", ylabel="max |q_m| / workspace",
            title="(c) stability vs delay (x: diverged)")
     ax.legend(fontsize=6, ncol=2, loc="center right")
+    ax = axes[3]
+    for layer in layers:
+        for kind, ls in (("constant", "-"), ("varying", "--")):
+            sel = [r for r in rows if r["layer"] == layer and r["kind"] == kind and r["grip"] == "held"
+                   and r.get("rms_position_error_rad") is not None]
+            if sel:
+                ax.plot([r["delay_s"] for r in sel], [r["rms_position_error_rad"] for r in sel], color=colors[layer],
+                        ls=ls, marker="o", ms=4, lw=1, mfc="none" if kind == "varying" else colors[layer],
+                        label=f"{layer}, {kind}")
+    ax.set_yscale("log")
+    ax.set(xlabel="one-way delay T (s)", ylabel="RMS position error (rad of wheel angle)",
+           title=f"(d) tracking cost, operator holding (0-{cfg.channel_release_time:g} s)")
+    ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     return fig
 

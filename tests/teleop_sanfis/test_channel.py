@@ -104,7 +104,7 @@ def test_the_study_is_deterministic_for_a_seeded_generator(study):
     with pytest.raises(ValueError, match="Generator"):
         channel.channel_study(cfg, 12)
     with pytest.raises(ValueError, match="layer"):
-        channel.channel_study(cfg, np.random.default_rng(0), layers=("tdpa",))
+        channel.channel_study(cfg, np.random.default_rng(0), layers=("nope",))
 
 
 def test_the_passivity_claim_row_is_partly_reproduced_only_without_delay(study):
@@ -117,6 +117,11 @@ def test_the_passivity_claim_row_is_partly_reproduced_only_without_delay(study):
     plain = [r for r in rows if r["layer"] == "plain"]
     assert len(row.readings) == 1 + len(plain)  # the wave layer is beyond the paper: a note, not a reading
     assert "wave-variable layer" in row.verdict.reason
+    assert "time-domain passivity observer/controller" in row.verdict.reason and "tracking" in row.verdict.reason
+    assert "do not change the verdict" in row.verdict.reason
+    # without the beyond-the-paper layers the verdict is the same
+    only_plain = claims.passivity_claim([r for r in rows if r["layer"] == "plain"], cfg, page="p", cell_tag="c")
+    assert only_plain.verdict.category == row.verdict.category and "TDPA" not in only_plain.ours
     row.to_row()
 
 
