@@ -2,28 +2,29 @@
 
 The LMI problems of the paper (Theorem 1, (22)-(23)) are small dense semidefinite
 programs: a few hundred scalar unknowns and several 40x40 LMI blocks.  Which solver
-is best for them was decided by measurement on the reproduction machine (2 cores,
-cvxpy 1.9.3; see ``benchmarks/bench_theorem1.py`` for the script that produced
-these numbers and prints them again):
+is best for them was decided by measurement on the reproduction machine (2 cores shared
+with other agents, cvxpy 1.9.3).  ``benchmarks/bench_theorem1.py`` measures the times below
+on the Section V system of notebook 02 and prints them again; wall seconds of one
+``design_theorem1`` call, two runs on 2026-12-15 under a load average of about 0.4-6 and
+6-7 (the second range):
 
 * **SDPA** (package ``sdpa-python``, cvxpy solver name ``"SDPA"``) works through
   cvxpy here and is by far the fastest on the Section V example (40x40 blocks):
-  9 blocks (one common gain) 0.5 s in-process, ~1 s with the subprocess
-  isolation described below; 45 relaxed blocks 4-6 s; 81 blocks 12-14 s; all
-  729 blocks of the literal formulation 86-105 s (~12 s of it cvxpy
-  compilation), using < 1 GB.  It reports ``optimal_inaccurate`` ("pdFEAS")
-  on most of these problems and prints "cholesky miss" messages from its C++
+  9 blocks (one common gain, subprocess isolation included) 0.82 s and 2.8 s;
+  45 relaxed blocks 4.6 s and 31.6 s; 81 blocks 13.1 s and 43.5 s; the 729 blocks of
+  the literal formulation 310 s and 397 s.  It reports ``optimal_inaccurate``
+  ("pdFEAS") on all of these problems and prints "cholesky miss" messages from its C++
   core; the solutions nevertheless pass the independent eigenvalue check of
   :func:`nlos_repro.lmi.verify.verify_theorem1`.  That is why a status is
   never trusted on its own (see the ``accept`` hook below).
-* **CLARABEL** is accurate (``optimal``) but builds a dense KKT system whose
-  size grows with the square of every PSD block: the 9-block problem takes
-  16-31 s (14 iterations; the range is machine load), 81 blocks ~31 s, the 45
-  relaxed blocks ~78 s, and a 729-block problem minutes and ~10 GB.
+* **CLARABEL** is accurate (``optimal`` on the 9-block problem) but builds a dense KKT
+  system whose size grows with the square of every PSD block: 9 blocks 55.2 s,
+  81 blocks 69.3 s (``optimal_inaccurate``), both in the second run; the 729-block
+  problem is not run (an earlier session reported minutes and ~10 GB, not re-measured).
 * **CVXOPT** (not installed in the reference environment) and **SCS** are last
-  resorts.  SCS at its default accuracy returned a visibly infeasible point
-  (rho below the optimum) after ~170 s on the 9-block problem, so it gets a
-  time limit and normally fails verification.
+  resorts.  An earlier session reported that SCS at its default accuracy returned a
+  visibly infeasible point (rho below the optimum) on the 9-block problem (not
+  re-measured), so it gets a time limit and normally fails verification.
 
 Hence the default fallback order :data:`DEFAULT_ORDER`.  Two sdpa-python 0.2.3
 options are broken (``frvMethod='elimination'`` and ``convMethod='EQ'`` raise
@@ -41,7 +42,7 @@ Results must not depend on call history, so by default SDPA's solver call
 (``sdpap.solve``) runs in a fresh Python subprocess: cvxpy compiles the problem
 in this process, the child only solves the compiled data, and cvxpy unpacks
 the result here.  This costs about 0.3-0.5 s per call (interpreter start and
-``import sdpap``).
+``import sdpap``; not re-measured).
 """
 
 from __future__ import annotations

@@ -21,12 +21,24 @@ them for the variant's Step 1) and then:
   :func:`nlos_repro.lmi.certificates.check_certificate`;
 * judged by words generated from those numbers (column ``"outcome"``): a problem is called
   infeasible when a checked certificate has ``c > 0`` and radius ``c / ||r|| >= radius_min``
-  (default :data:`RADIUS_MIN`), feasible when a solver point passes the check and no
-  certificate does.
+  (default :data:`RADIUS_MIN`) and every solver point that passes the point check is proved
+  by the same certificate to violate a block (a passing point beyond the radius leaves the
+  problem "not settled"); feasible when a solver point passes the check and no certificate
+  does.
+
+Run time, measured on the 2-core reproduction machine while other jobs ran: the eight Step 1
+cases of notebook 3 (one and all rules, floors 0 and 1e-2, both coefficient sets) took 74-108 s
+with SDPA and CLARABEL and the SDPA certificate; the six quick-mode cases 15 s with SDPA alone and
+the structural certificate only (``solvers=("SDPA",), certificate_solver=None``). Step 2 for the
+scaled and the paper's coefficients took 86-108 s each with SCS stopped by its 60 s time limit
+(SDPA about 20 s, the SDPA certificate on one gain group 7-20 s, assembling the 1621-unknown
+system 3-4 s); with :data:`STEP2_SOLVER_OPTIONS` (SCS capped at 2000 iterations, about 20 s) the
+two cases took 96 s.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import time
 
@@ -41,8 +53,16 @@ from ..lmi import certificates as cert
 from ..lmi.theorem2 import design_step1, design_step2, matrix_conditioning, verify_step1
 from ..lmi.verify import DEFAULT_RTOL
 
-__all__ = ["RADIUS_MIN", "uncontrollable_modes", "as_stated_step1", "as_stated_table", "paper_step2_system",
-           "as_stated_step2_table"]
+__all__ = [
+    "RADIUS_MIN",
+    "STEP2_SOLVER_OPTIONS",
+    "as_stated_payload",
+    "as_stated_step1",
+    "as_stated_step2_table",
+    "as_stated_table",
+    "paper_step2_system",
+    "uncontrollable_modes",
+]
 
 #: A certificate settles infeasibility if no solution exists within this radius (2-norm of the
 #: stacked unknowns): a point beyond it has entries ~1e6 times the data's scale, far outside
@@ -154,39 +174,52 @@ def _cert_text(chk) -> str:
     return txt
 
 
-def _judge(runs, certs, radius_min, *, boundary=None):
-    """The outcome words from the numbers (see the module docstring), and the certificate they cite."""
-    good = [c for c in certs if c is not None and c.kind == "infeasible" and c.value > c.value_bound]
-    settled = [c for c in good if c.radius >= radius_min]
+def _judge(system, runs, cands, radius_min, *, boundary=None):
+    """The outcome words from the numbers (see the module docstring), and the certificate they cite.
+
+    ``cands`` are (CertificateCheck or None, Z) pairs.  A solver point that passes the check is
+    confronted with the certificate itself (:func:`~nlos_repro.lmi.certificates.certified_violation_at`):
+    a positive bound proves it is not a solution; otherwise it lies beyond the certificate's
+    radius and the problem is not settled.
+    """
+    good = [(c, Z) for c, Z in cands if c is not None and c.kind == "infeasible" and c.value > c.value_bound]
+    settled = [(c, Z) for c, Z in good if c.radius >= radius_min]
     passing = [r for r in runs if r.report is not None and r.report.passed]
     failing = [r for r in runs if r.report is not None and not r.report.passed]
+    fails = "".join(f"; {r.solver} said {r.status} but its point fails the check (worst {r.report.worst_eig:.2g} > "
+                    f"threshold {r.report.threshold:.2g})" for r in failing)
     if settled:
-        best = max(settled, key=lambda c: c.radius)
-        txt = (f"infeasible: a checked certificate ({best.source}) shows that every point within radius "
-               f"{best.radius:.2g} violates a block by >= {best.violation:.2g}")
-        if passing:
-            txt += ("; " + ", ".join(f"{r.solver} said {r.status} and its point passes the check (worst "
-                                     f"{r.report.worst_eig:.2g} <= threshold {r.report.threshold:.2g})"
-                                     for r in passing)
-                    + ": the certified violation is below that tolerance, so the point is not a solution")
-        if failing:
-            txt += "; " + ", ".join(f"{r.solver} said {r.status} but its point fails the check (worst "
-                                    f"{r.report.worst_eig:.2g} > threshold {r.report.threshold:.2g})" for r in failing)
-        return txt, best
+        best, Zb = max(settled, key=lambda cz: cz[0].radius)
+        notes, beyond = [], []
+        for r in passing:
+            v = cert.certified_violation_at(system, Zb, r.x)
+            head = (f"{r.solver} said {r.status} and its point passes the check (worst {r.report.worst_eig:.2g} <= "
+                    f"threshold {r.report.threshold:.2g})")
+            if v > 0:
+                notes.append(f"; {head}, yet the certificate proves that point violates a block by >= {v:.2g}: "
+                             f"not a solution")
+            else:
+                beyond.append(f"; {head} with ||x|| = {np.linalg.norm(r.x):.2g}, beyond the radius, where the "
+                              f"certificate proves nothing")
+        if beyond:
+            return (f"not settled: no solution within radius {best.radius:.2g} (checked certificate, "
+                    f"{best.source})" + "".join(beyond) + "".join(notes) + fails), best, Zb
+        return (f"infeasible: a checked certificate ({best.source}) shows that every point within radius "
+                f"{best.radius:.2g} violates a block by >= {best.violation:.2g}" + "".join(notes) + fails), best, Zb
     if boundary is not None:
-        return boundary, None
+        return boundary, None, None
     if good:
-        best = max(good, key=lambda c: c.radius)
-        return (f"no solution within radius {best.radius:.2g} (certificate {best.source}); beyond it not settled"
-                + ("; a solver point passes the check" if passing else "")), best
+        best, Zb = max(good, key=lambda cz: cz[0].radius)
+        return (f"not settled: no solution within radius {best.radius:.2g} (certificate {best.source}), beyond it "
+                f"not settled" + ("; a solver point passes the check" if passing else "") + fails), best, Zb
     if passing:
         return ("feasible: the point of " + ", ".join(r.solver for r in passing)
-                + " passes the check of every block"), None
-    return "not settled: no solver point passes the check and no certificate passes", None
+                + " passes the check of every block" + fails), None, None
+    return "not settled: no solver point passes the check and no certificate passes" + fails, None, None
 
 
 def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
-                    rtol=DEFAULT_RTOL):
+                    rtol=DEFAULT_RTOL, solver_options=None):
     """Step 1 (49) as printed for several cases, settled with two solvers and a checked certificate.
 
     Parameters
@@ -203,6 +236,9 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
         Radius a certificate needs to settle infeasibility.
     rtol : float
         Tolerance of the point checks.
+    solver_options : dict, optional
+        Per-solver options (merged over
+        :data:`nlos_repro.lmi.solvers.DEFAULT_SOLVER_OPTIONS`).
 
     Returns
     -------
@@ -224,7 +260,7 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
         Q1 = cfg.q1 * np.eye(n)
         R = cfg.r * np.eye(2)
         system = cert.step1_system(A_list, B_list, Q1, R, w_floor=floor)
-        runs = [cert.solve_feasibility(system, s, rtol=rtol) for s in solvers]
+        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in solvers]
         first = next((r for r in runs if r.x is not None), None)
         min_eig = cond = float("nan")
         check46 = "no solver point"
@@ -255,8 +291,9 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
                        f"the point of {first.solver} has min eig W1 = {min_eig:.3g} and (46) {check46}")
                 boundary = (f"feasible only on the boundary: W1 = 0, Y = 0 satisfies (49) with W1 >= 0 (checked: "
                             f"worst lambda_max {zero.worst_eig:.2g}), which gives no P1; no solution with a margin "
-                            f"(PBH certificate: c = 0 up to rounding ({pbh.value:.1g}), ||r|| = {pbh.residual:.1g}); "
-                            + pts)
+                            f"(PBH certificate: c = 0 up to rounding ({pbh.value:.1g}), ||r|| = {pbh.residual:.1g}), "
+                            f"and with any floor eps > 0 the same construction has c = {info['q']:.3g} eps^2 > 0, so "
+                            f"no W1 > 0 solves (49); " + pts)
         row = {"coefficients": name, "rules": rules, "W1 floor": floor}
         for r in runs:
             row[f"status {r.solver}"] = _status(r)
@@ -274,7 +311,9 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
                                    f"{farkas[0].t if farkas[0].t is not None else float('nan'):.3g}): "
                                    + _cert_text(farkas[1])),
         })
-        words, best = _judge(runs, [pbh, None if farkas is None else farkas[1]], radius_min, boundary=boundary)
+        cands = [(pbh, Z)] + ([] if farkas is None else [(farkas[1], None if farkas[0].Z is None else
+                                                           list(farkas[0].Z) + [None] * (len(system.F0) - 2))])
+        words, best, _ = _judge(system, runs, cands, radius_min, boundary=boundary)
         row.update({
             "certified violation": float("nan") if best is None else best.violation,
             "certificate radius": float("nan") if best is None else best.radius,
@@ -309,8 +348,6 @@ def paper_step2_system(cfg: SectionV, design=None, *, smoothing=True):
         ``system`` (:class:`nlos_repro.lmi.certificates.AffineLMI`), ``ctrl``, ``obs`` (the
         combinations) and ``P1``.
     """
-    import dataclasses
-
     from . import design as design_mod
 
     d = design_mod.TrackingDesign() if design is None else design
@@ -336,8 +373,14 @@ def paper_step2_system(cfg: SectionV, design=None, *, smoothing=True):
     return {"system": system, "ctrl": ctrl, "obs": obs, "P1": P1, **opts}
 
 
+#: SCS options of :func:`as_stated_step2_table`: an iteration cap and no time limit, so that its
+#: answer does not depend on the machine's load (with the default 60 s limit its status on the
+#: scaled Step 2 varied between runs here: optimal_inaccurate twice, infeasible_inaccurate once).
+STEP2_SOLVER_OPTIONS = {"SCS": {"time_limit_secs": 0, "max_iters": 2000}}
+
+
 def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
-                          rtol=DEFAULT_RTOL):
+                          rtol=DEFAULT_RTOL, solver_options=STEP2_SOLVER_OPTIONS):
     """The paper's Step 2 (53)-(55) for several cases, settled with two solvers and checked certificates.
 
     Parameters
@@ -351,6 +394,10 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
         Its multipliers of the least-violation problem on the blocks of one observer gain
         group (the group of the PBH mode; all blocks if that fails) are checked as a certificate.
     radius_min, rtol : float
+    solver_options : dict, optional
+        Per-solver options merged over :data:`nlos_repro.lmi.solvers.DEFAULT_SOLVER_OPTIONS`
+        (default :data:`STEP2_SOLVER_OPTIONS`: SCS stops after 2000 iterations, about 20 s
+        here).
 
     Returns
     -------
@@ -368,7 +415,7 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
         t0 = time.perf_counter()
         prob = paper_step2_system(cfg, design)
         system, ctrl, obs = prob["system"], prob["ctrl"], prob["obs"]
-        runs = [cert.solve_feasibility(system, s, rtol=rtol) for s in solvers]
+        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in solvers]
         Z, info = cert.step2_pbh_certificate(system, ctrl, obs)
         pbh = None if Z is None else cert.check_certificate(system, Z, source="PBH unobservable mode")
         farkas = None
@@ -378,8 +425,10 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
                     if lab == "P3 floor" or lab == f"(54) group {g}" or lab.endswith(f"group {g}")
                     or (lab.startswith("(53)") and obs[int(lab.split()[-1])]["g"] == g)]
             fr = cert.farkas_certificate(system.subset(keep), certificate_solver)
+            Zf = None if fr.Z is None else [fr.Z[keep.index(k)] if k in keep else None for k in range(len(system.F0))]
             if fr.check is None or not fr.check.passed:
                 fr = cert.farkas_certificate(system, certificate_solver)
+                Zf = None if fr.Z is None else list(fr.Z)
             farkas = fr
         mode = ("none with |z| >= 1/sqrt(2)" if Z is None else
                 f"z = {info['z']:.6g} of observer combination {info['obs']} (group {info['group']}), "
@@ -396,12 +445,43 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
                                    f"{farkas.solver} ({farkas.status}, least violation t* = "
                                    f"{farkas.t if farkas.t is not None else float('nan'):.3g}): " + _cert_text(fchk)),
         })
-        words, best = _judge(runs, [pbh, fchk], radius_min)
+        words, best, Zb = _judge(system, runs, [(pbh, Z), (fchk, None if farkas is None else Zf)], radius_min)
+        printed = "no certificate"
+        if best is not None:
+            # the same certificate on the blocks as printed: <= 0 without the strictness margins
+            flat = dataclasses.replace(system, margins=tuple(0.0 for _ in system.margins))
+            chk0 = cert.check_certificate(flat, Zb, radius_min=radius_min, source=best.source)
+            printed = ("passed" if chk0.passed else "FAILED") + ": " + _cert_text(chk0)
+            words += (f"; the same certificate without the margins (the printed <= 0) "
+                      f"{'also passes' if chk0.passed else 'fails'} (c = {chk0.value:.2g}, radius {chk0.radius:.2g})")
         row.update({
             "certified violation": float("nan") if best is None else best.violation,
             "certificate radius": float("nan") if best is None else best.radius,
+            "certificate without margins (printed <= 0)": printed,
             "outcome": words,
             "time s": time.perf_counter() - t0,
         })
         rows.append(row)
     return rows
+
+
+def as_stated_payload(rows):
+    """Rows of :func:`as_stated_table` / :func:`as_stated_step2_table` ready for a results file.
+
+    Drops the wall-clock ``"time s"`` (results stay deterministic) and writes non-finite
+    floats as the strings ``"nan"``, ``"inf"`` (JSON has no such numbers).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+
+    Returns
+    -------
+    list of dict
+    """
+    def clean(v):
+        if isinstance(v, float) and not np.isfinite(v):
+            return "nan" if np.isnan(v) else ("inf" if v > 0 else "-inf")
+        return v
+
+    return [{k: clean(v) for k, v in row.items() if k != "time s"} for row in rows]
