@@ -204,15 +204,7 @@ def energy_integral(flow, effort, h, rule="rectangle"):
     ndarray, shape (n,)
         ``E`` at every sample, ``E[0] = 0``.
     """
-    flow = np.asarray(flow, dtype=float)
-    effort = np.asarray(effort, dtype=float)
-    if flow.shape != effort.shape:
-        raise ValueError(f"flow and effort must have the same shape, got {flow.shape} and {effort.shape}")
-    if flow.ndim not in (1, 2) or flow.shape[0] < 1:
-        raise ValueError(f"flow must have shape (n,) or (n, channels), got {flow.shape}")
-    if not (np.all(np.isfinite(flow)) and np.all(np.isfinite(effort))):
-        raise ValueError("flow and effort must be finite (no NaN or inf)")
-    power = flow * effort if flow.ndim == 1 else np.sum(flow * effort, axis=1)
+    power = _port_power(flow, effort)
     return quadrature.cumulative(power, h, rule)
 
 
@@ -237,17 +229,9 @@ def port_energies(flow, effort, h):
     (e_in, e_out) : tuple of ndarray, shape (n + 1,)
         Both 0 at the first entry; entry ``n`` includes the samples ``0 .. n - 1``.
     """
-    flow = np.asarray(flow, dtype=float)
-    effort = np.asarray(effort, dtype=float)
-    if flow.shape != effort.shape:
-        raise ValueError(f"flow and effort must have the same shape, got {flow.shape} and {effort.shape}")
-    if flow.ndim not in (1, 2) or flow.shape[0] < 1:
-        raise ValueError(f"flow must have shape (n,) or (n, channels), got {flow.shape}")
-    if not (np.all(np.isfinite(flow)) and np.all(np.isfinite(effort))):
-        raise ValueError("flow and effort must be finite (no NaN or inf)")
+    power = _port_power(flow, effort)
     if isinstance(h, bool) or not isinstance(h, int | float | np.floating) or not math.isfinite(h) or h <= 0:
         raise ValueError(f"h must be a positive sampling period (s), got {h!r}")
-    power = flow * effort if flow.ndim == 1 else np.sum(flow * effort, axis=1)
     zero = np.zeros(1)
     return (np.concatenate([zero, h * np.cumsum(np.maximum(power, 0.0))]),
             np.concatenate([zero, h * np.cumsum(np.maximum(-power, 0.0))]))
@@ -336,3 +320,16 @@ def _gain(value, name, strict):
         raise ValueError(f"{name} must be {'positive' if strict else 'non-negative'} and finite "
                          f"(a scalar or the diagonal of Gamma), got {value!r}")
     return arr
+
+
+def _port_power(flow, effort):
+    """Port power flow^T effort per sample (channels summed), after checking the two arrays."""
+    flow = np.asarray(flow, dtype=float)
+    effort = np.asarray(effort, dtype=float)
+    if flow.shape != effort.shape:
+        raise ValueError(f"flow and effort must have the same shape, got {flow.shape} and {effort.shape}")
+    if flow.ndim not in (1, 2) or flow.shape[0] < 1:
+        raise ValueError(f"flow must have shape (n,) or (n, channels), got {flow.shape}")
+    if not (np.all(np.isfinite(flow)) and np.all(np.isfinite(effort))):
+        raise ValueError("flow and effort must be finite (no NaN or inf)")
+    return flow * effort if flow.ndim == 1 else np.sum(flow * effort, axis=1)

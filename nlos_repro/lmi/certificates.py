@@ -61,6 +61,7 @@ import scipy.sparse as sps
 from repro_core.linsys import VerificationReport, block_report
 
 from .solvers import solve_sdp
+from .theorem2 import step2_controller_terms
 from .verify import DEFAULT_RTOL
 
 __all__ = [
@@ -656,13 +657,7 @@ def step2_paper_system(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, n_obs_gains=None, 
             labels.append(f"(54) group {g}")
     pieces = []
     for k, c in enumerate(ctrl):
-        A11, A13, H1, F1, F3 = (np.asarray(c[key], float) for key in ("A11", "A13", "H1", "F1", "F3"))
-        P11 = A11.T @ P1 @ A11 - P1 + Q1 + F1.T @ R @ F1
-        P13 = A11.T @ P1 @ A13 + F1.T @ R @ F3
-        P14 = A11.T @ P1 @ H1
-        C33 = A13.T @ P1 @ A13 + Q2 + F3.T @ R @ F3
-        P34 = A13.T @ P1 @ H1
-        C44 = H1.T @ P1 @ H1
+        P11, P13, P14, C33, P34, C44 = step2_controller_terms(c, P1, Q1, Q2, R)
         for g in (range(G) if c.get("g") is None else [c["g"]]):
             pieces.append((g, 0.5 * (P11 + P11.T), P13, P14, 0.5 * (C33 + C33.T), P34, 0.5 * (C44 + C44.T)))
             labels.append(f"(55) ctrl {k} group {g}")

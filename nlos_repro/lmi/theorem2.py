@@ -64,6 +64,7 @@ __all__ = [
     "verify_step1",
     "step1_block",
     "design_step2",
+    "step2_controller_terms",
     "theorem2_block",
     "verify_theorem2",
     "paper_closed_loop",
@@ -353,6 +354,26 @@ def paper_Q_bar(Q1, Q2) -> np.ndarray:
                      [np.zeros((n2, n1)), np.zeros((n2, n1)), Q2]])
 
 
+def step2_controller_terms(c, P1, Q1, Q2, R):
+    """The constant blocks of (55) for one controller-side combination (P1 and the gains fixed).
+
+    Parameters
+    ----------
+    c : dict
+        ``A11``, ``A13``, ``H1``, ``F1``, ``F3`` (as for :func:`design_step2`).
+    P1, Q1, Q2, R : arrays
+
+    Returns
+    -------
+    tuple of arrays
+        ``(P11, P13, P14, C33, P34, C44)``: A11^T P1 A11 - P1 + Q1 + F1^T R F1, A11^T P1 A13 +
+        F1^T R F3, A11^T P1 H1, A13^T P1 A13 + Q2 + F3^T R F3, A13^T P1 H1, H1^T P1 H1.
+    """
+    A11, A13, H1, F1, F3 = (np.asarray(c[key], float) for key in ("A11", "A13", "H1", "F1", "F3"))
+    return (A11.T @ P1 @ A11 - P1 + Q1 + F1.T @ R @ F1, A11.T @ P1 @ A13 + F1.T @ R @ F3, A11.T @ P1 @ H1,
+            A13.T @ P1 @ A13 + Q2 + F3.T @ R @ F3, A13.T @ P1 @ H1, H1.T @ P1 @ H1)
+
+
 def theorem2_block(A_cl, H_cl, P_bar, Q_bar, F, R, rho) -> np.ndarray:
     """Left-hand side of (43) for one rule combination (symmetrized).
 
@@ -513,13 +534,7 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
             n_lmis += 1
         for c in ctrl:
             groups = range(G) if c.get("g") is None else [c["g"]]
-            A11, A13, H1, F1, F3 = c["A11"], c["A13"], c["H1"], c["F1"], c["F3"]
-            P11 = A11.T @ P1 @ A11 - P1 + Q1 + F1.T @ R @ F1
-            P13 = A11.T @ P1 @ A13 + F1.T @ R @ F3
-            P14 = A11.T @ P1 @ H1
-            C33 = A13.T @ P1 @ A13 + Q2 + F3.T @ R @ F3
-            P34 = A13.T @ P1 @ H1
-            C44 = H1.T @ P1 @ H1
+            P11, P13, P14, C33, P34, C44 = step2_controller_terms(c, P1, Q1, Q2, R)
             for g in groups:
                 cons.append(_sblock([
                     [_const_sym(P11), P13, P14],

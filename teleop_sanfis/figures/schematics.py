@@ -248,7 +248,7 @@ def fig2_control_structure(cfg=None, model=None, *, ax=None):
     _arrow(ax, "tau_s", (coord["x1"], yf), (slave["x0"], yf), r"$\tau_s$", dy=0.2)
     _arrow(ax, "omega", (slave["x0"], yb), (coord["x1"], yb), r"$\omega = \dot{q}_s$", dy=-0.2)
     _arrow(ax, "force_feedback", (coord["x0"], yb), (net["x1"], yb),
-           rf"$-K_f\Theta_s$", dy=-0.2)
+           r"$-K_f\Theta_s$", dy=-0.2)
     _arrow(ax, "tau_m", (net["x0"], yb), (master["x1"], yb), r"$\tau_m$", dy=-0.2)
     _arrow(ax, "haptic", (master["x0"], yb), (human["x1"], yb), "force", dy=-0.2)
     _arrow(ax, "tau_e", (env["cx"], env["y0"]), (slave["cx"], slave["y1"]), "", dy=0)
