@@ -43,6 +43,7 @@ __all__ = [
     "frozen_loop_hinf_norms",
     "loop_matrices",
     "step1_rule_gains",
+    "check_certificate_blocks",
 ]
 
 
@@ -100,8 +101,14 @@ class TrackingController:
                 "check of (43)": self.verification.message,
                 "design time s": self.design_time, "verification time s": self.verify_time}
 
-    def certificate(self) -> dict:
+    def certificate(self, grid=None) -> dict:
         """(43) as plain matrices, checkable with numpy alone (``theorem2.json`` key ``certificate``).
+
+        With ``grid`` (a dict of ``headings`` (rad), ``turns``, ``speeds``) the certificate also
+        carries ``grid_blocks``: at every grid point the closed loop at the exact linearization
+        (:func:`loop_matrices`) for the output rule with the largest relative eigenvalue, as
+        ``{theta_deg, turn, speed, output_rule, A, H, W}`` -- a sample of the operating range on
+        which anyone can check whether the certificate covers it.
 
         For every distinct rule combination of :func:`closed_loop_combinations` (``all_pairs=False``)
         the closed-loop matrix ``A``, the disturbance input ``H`` and the state weight
@@ -140,6 +147,7 @@ class TrackingController:
             "n_combinations": Kc * Kc * J * J,
             "blocks": [{"pair": list(lp.label), "A": lp.A, "H": lp.H, "W": self.Q_bar + lp.F.T @ self.R @ lp.F,
                         "represents": represents[b]} for b, lp in enumerate(loops)],
+            **({} if grid is None else {"grid_blocks": _grid_blocks(self, **grid)}),
         }
 
     def to_payload(self) -> dict:
@@ -514,6 +522,51 @@ def loop_matrices(ctrl: TrackingController, theta, dth_r, dd_r, C, *, model="exa
     F[:, :3] = Kb
     F[:, 6:] = Kb @ Gam
     return ClosedLoop(A, H, F, (float(theta), float(dth_r), float(dd_r), model))
+
+
+def check_certificate_blocks(cert: dict, key="blocks") -> dict:
+    """Check (43) on the matrices of a certificate dict with numpy alone (what an outside reader does).
+
+    Parameters
+    ----------
+    cert : dict
+        :meth:`TrackingController.certificate` or its JSON form (``P``, ``rho``, ``rtol``, ``key``).
+    key : {"blocks", "grid_blocks"}
+
+    Returns
+    -------
+    dict
+        ``n_blocks``, ``n_failed`` (lambda_max > rtol max(1, ||block||)), ``worst_rel``.
+    """
+    if key not in cert:
+        raise ValueError(f"key: the certificate has no {key!r}")
+    P = np.asarray(cert["P"], float)
+    rho, rtol = float(cert["rho"]), float(cert["rtol"])
+    rel = []
+    for b in cert[key]:
+        A, H, W = (np.asarray(b[k], float) for k in ("A", "H", "W"))
+        M = np.block([[A.T @ P @ A - P + W, A.T @ P @ H], [H.T @ P @ A, H.T @ P @ H - rho * np.eye(H.shape[1])]])
+        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
+        rel.append(ev[-1] / max(1.0, np.abs(ev).max()))
+    rel = np.asarray(rel)
+    return {"n_blocks": int(rel.size), "n_failed": int(np.sum(rel > rtol)), "worst_rel": float(rel.max())}
+
+
+def _grid_blocks(ctrl: TrackingController, headings, turns, speeds):
+    """Worst exact-linearization loop per grid point, for :meth:`TrackingController.certificate`."""
+    reps, _ = group_identical(list(ctrl.observer.C))
+    out = []
+    for th in np.atleast_1d(np.asarray(headings, float)):
+        for w in np.atleast_1d(np.asarray(turns, float)):
+            for d in np.atleast_1d(np.asarray(speeds, float)):
+                loops = [loop_matrices(ctrl, th, w, d, ctrl.observer.C[j]) for j in reps]
+                ev = [np.linalg.eigvalsh(theorem2_block(lp.A, lp.H, ctrl.P_bar, ctrl.Q_bar, lp.F, ctrl.R, ctrl.rho))
+                      for lp in loops]
+                k = int(np.argmax([e[-1] / max(1.0, np.abs(e).max()) for e in ev]))
+                lp = loops[k]
+                out.append({"theta_deg": float(np.rad2deg(th)), "turn": float(w), "speed": float(d),
+                            "output_rule": int(reps[k]), "A": lp.A, "H": lp.H, "W": ctrl.Q_bar + lp.F.T @ ctrl.R @ lp.F})
+    return out
 
 
 def _range_blocks(ctrl: TrackingController, theta, dth, dd, C_list, model="exact"):

@@ -109,3 +109,34 @@ def test_common_gain_is_an_exact_reduction_of_step1():
     assert b.step1.min_eig_W1 == pytest.approx(a.step1.min_eig_W1, rel=1e-4)
     assert b.rho == pytest.approx(a.rho, rel=1e-3)
     assert b.verification.n_blocks == a.verification.n_blocks // 2
+
+
+def _numpy_worst(P, rho, blocks):
+    worst = -np.inf
+    for b in blocks:
+        A, H, W = (np.asarray(b[k], float) for k in ("A", "H", "W"))
+        M = np.block([[A.T @ P @ A - P + W, A.T @ P @ H], [H.T @ P @ A, H.T @ P @ H - rho * np.eye(H.shape[1])]])
+        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
+        worst = max(worst, ev[-1] / max(1.0, np.abs(ev).max()))
+    return worst
+
+
+def test_grid_blocks_of_the_certificate_show_who_covers_the_range(sector_design):
+    grid = dict(headings=np.deg2rad(np.arange(0.0, 360.0, 5.0)), turns=[-0.042, 0.042], speeds=[0.4, 1.4])
+    cert = sector_design.certificate(grid=grid)
+    assert len(cert["grid_blocks"]) == 288 and {"theta_deg", "turn", "speed", "A", "H", "W"} <= set(cert["grid_blocks"][0])
+    P = np.asarray(cert["P"], float)
+    assert _numpy_worst(P, cert["rho"], cert["grid_blocks"]) <= cert["rtol"]          # the sector design covers it
+    interp = tr.design_tracking(SectionV(), tr.TrackingDesign(), smoothing=False)
+    c2 = interp.certificate(grid=grid)
+    assert _numpy_worst(np.asarray(c2["P"], float), c2["rho"], c2["grid_blocks"]) > c2["rtol"]   # interpolation does not
+
+
+def test_check_certificate_blocks_counts_failures_and_refuses_a_missing_key(sector_design):
+    cert = sector_design.certificate()
+    ok = tr.check_certificate_blocks(cert)
+    assert ok["n_failed"] == 0 and ok["n_blocks"] == len(cert["blocks"]) and ok["worst_rel"] <= cert["rtol"]
+    bad = tr.check_certificate_blocks({**cert, "rho": 0.5 * cert["rho"]})
+    assert bad["n_failed"] > 0
+    with pytest.raises(ValueError, match="grid_blocks"):
+        tr.check_certificate_blocks(cert, "grid_blocks")
