@@ -36,7 +36,6 @@ Rules
 
 from __future__ import annotations
 
-import math
 
 from repro_core.claims import Claim, Reading, judge_effect, judge_threshold, judge_value, untestable
 
@@ -189,9 +188,11 @@ def settling_claims(settling, *, page, cell_tag):
     if "SANFIS" in methods:
         paper = claim("conv15:settling")
         row = methods["SANFIS"]
-        value = row["longest_s"] if row["all_settled"] else math.inf
+        # a manoeuvre that never settles has no settling time: the reading has no value (it fails)
+        value = row["longest_s"] if row["all_settled"] else None
         reading = Reading("slowest SANFIS manoeuvre over all seeds (every manoeuvre must settle)", value, None,
-                          f"{100 * row['settled_fraction']:.0f} % of manoeuvres settled; {words}")
+                          f"{100 * row['settled_fraction']:.0f} % of manoeuvres settled"
+                          + ("" if row["all_settled"] else " (no settling time: an unsettled manoeuvre)") + f"; {words}")
         verdict = judge_threshold(paper, [reading], paper.value,
                                   criterion="every manoeuvre settled, the slowest below 15 s")
         notes = [f"the manoeuvre window is {settling['censor_s']:g} s, so an unsettled manoeuvre counts as not "
@@ -304,8 +305,8 @@ def _table1_claims(payload, page, cell_tag):
                          (reading,), _fmt(d), page, cell_tag))
     if "SANFIS" in t1:
         ci = t1["SANFIS"]["convergence_time_s"]
-        value = math.inf if ci["n_missing"] else ci["mean"]
-        reading = Reading("SANFIS convergence time (every seed must converge)", None if ci["mean"] is None else value,
+        value = None if ci["n_missing"] else ci["mean"]   # a seed that never converges has no convergence time
+        reading = Reading("SANFIS convergence time (every seed must converge)", value,
                           None if ci["n_missing"] else _interval(ci), f"{ci['n_missing']} seeds did not converge")
         verdict = judge_threshold(claim("conv15"), [reading], claim("conv15").value,
                                   criterion="the whole interval below 15 s").with_note(_TABLE1_INCONSISTENCY)
