@@ -98,7 +98,11 @@ def average_error_claims(summaries, per_run, rng, *, alternatives=None, pf_sweep
     pf_read += [_reading(k, summaries[k]) for k in pf_labels if k != head]
     pf_read += [_sweep_reading(r) for r in pf_sweep]
     pf_read += [_alternative(k, alt, v) for alt, vals in alternatives.items() for k, v in vals.items() if k.startswith("PF")]
-    pf = _claim("avgerr_pf", pf_read, judge_value(claim("avgerr_pf"), pf_read, rel_tol=rel), page, cell_tag)
+    pf_context = ("" if not pf_sweep else
+                  "sweep readings with 'bandwidth x1' use Musso's kernel bandwidth, which on the 15-state augmented model "
+                  "spreads the particles along the weakly observable bias direction and loses track in some runs (deviation "
+                  "pf_bandwidth_scale); a few runs per setting, so their intervals are wide")
+    pf = _claim("avgerr_pf", pf_read, judge_value(claim("avgerr_pf"), pf_read, rel_tol=rel), page, cell_tag, pf_context)
 
     def reduction(a, b, axis=-1):
         return 1.0 - np.mean(a, axis=axis) / np.mean(b, axis=axis)
