@@ -213,13 +213,8 @@ class NLOSSwitchingModel:
     def __init__(self, model, gains=None, *, p_on, p_off, initial_nlos_probability=None, bias_model="random_walk",
                  bias_mean=2.0, bias_std=2.0, bias_walk_std=0.1, bias_rate_std=0.0, bias_rate_walk_std=0.0,
                  max_nlos=None):
-        if not isinstance(model, AdditiveGaussianModel):
-            raise TypeError(f"model: expected an AdditiveGaussianModel, got {type(model).__name__}")
-        self.model = model
-        G = nlos_gains(model) if gains is None else np.array(gains, dtype=float)
-        if G.ndim != 2 or G.shape[0] != model.n_outputs or G.shape[1] < 1 or not np.all(np.isfinite(G)):
-            raise ValueError(f"gains: expected a finite ({model.n_outputs}, q) matrix, got shape {G.shape}")
-        self.gains = G
+        self.model, self.gains = _model_and_gains(model, gains)
+        G = self.gains
         self.n_receivers = q = G.shape[1]
         for name, p in (("p_on", p_on), ("p_off", p_off)):
             if not (np.isfinite(p) and 0.0 <= p <= 1.0):
@@ -593,13 +588,8 @@ class GatedExtendedKalmanFilter:
     """
 
     def __init__(self, model, threshold, window, *, gains=None, nlos_variance=1e4, max_flagged=None):
-        if not isinstance(model, AdditiveGaussianModel):
-            raise TypeError(f"model: expected an AdditiveGaussianModel, got {type(model).__name__}")
-        self.model = model
-        G = nlos_gains(model) if gains is None else np.array(gains, dtype=float)
-        if G.ndim != 2 or G.shape[0] != model.n_outputs or G.shape[1] < 1 or not np.all(np.isfinite(G)):
-            raise ValueError(f"gains: expected a finite ({model.n_outputs}, q) matrix, got shape {G.shape}")
-        self.gains = G
+        self.model, self.gains = _model_and_gains(model, gains)
+        G = self.gains
         if np.isnan(threshold):
             raise ValueError("threshold: must not be NaN")
         self.threshold = float(threshold)
@@ -687,6 +677,16 @@ def _forced_indices(forced_modes, modes, T1):
 def _log(p):
     with np.errstate(divide="ignore"):
         return np.log(p)
+
+
+def _model_and_gains(model, gains):
+    """The model checked and the NLOS gain matrix G of (5) (default :func:`nlos_gains`) checked."""
+    if not isinstance(model, AdditiveGaussianModel):
+        raise TypeError(f"model: expected an AdditiveGaussianModel, got {type(model).__name__}")
+    G = nlos_gains(model) if gains is None else np.array(gains, dtype=float)
+    if G.ndim != 2 or G.shape[0] != model.n_outputs or G.shape[1] < 1 or not np.all(np.isfinite(G)):
+        raise ValueError(f"gains: expected a finite ({model.n_outputs}, q) matrix, got shape {G.shape}")
+    return model, G
 
 
 def _positive_int(value, name):
