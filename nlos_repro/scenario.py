@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from repro_core.config import require_generator
+
 from .config import ConfigError, SectionV
 from .model import motion, output_map
 
@@ -171,8 +173,7 @@ def random_nlos_episodes(cfg: SectionV, rng: np.random.Generator):
     tuple of (int, float, float, float)
         Episodes ``(receiver, start s, end s, excess path m)``, sorted by start.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     k = cfg.nlos_random_episodes
     span = cfg.horizon * cfg.dt
     if cfg.nlos_random_duration[1] > span:
@@ -273,8 +274,7 @@ def simulate_localization(cfg: SectionV, n_runs: int, rng: np.random.Generator, 
     -------
     Scenario
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     if int(n_runs) != n_runs or n_runs < 1:
         raise ValueError(f"n_runs: must be a positive integer, got {n_runs!r}")
     n_runs = int(n_runs)

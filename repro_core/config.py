@@ -24,6 +24,7 @@ __all__ = [
     "require_number",
     "require_integer",
     "require_pair",
+    "require_generator",
 ]
 
 
@@ -162,3 +163,17 @@ def _jsonable(value):
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def require_generator(rng, name="rng", *, optional=False):
+    """Check that ``rng`` is a :class:`numpy.random.Generator` (or None when ``optional``).
+
+    Randomness is passed explicitly as seeded generators; a seed, a legacy ``RandomState`` or
+    the global state is refused with a ``TypeError`` naming the argument.
+    """
+    if optional and rng is None:
+        return None
+    if not isinstance(rng, np.random.Generator):
+        what = "None or a numpy.random.Generator" if optional else "a numpy.random.Generator"
+        raise TypeError(f"{name}: expected {what}, got {type(rng).__name__}")
+    return rng

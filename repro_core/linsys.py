@@ -27,6 +27,8 @@ __all__ = [
     "numerical_rank",
     "distinct_eigenvalues",
     "hinf_norm_squared",
+    "transpose_last",
+    "symmetrize",
     "VerificationReport",
     "block_report",
 ]
@@ -211,6 +213,16 @@ def group_identical(matrices: Sequence[np.ndarray]) -> tuple[list[int], np.ndarr
             group[k] = len(reps)
             reps.append(k)
     return reps, group
+
+
+def transpose_last(a) -> np.ndarray:
+    """Transpose of the last two axes (a stack of matrices with leading batch axes)."""
+    return np.swapaxes(a, -1, -2)
+
+
+def symmetrize(P) -> np.ndarray:
+    """(P + P^T) / 2 over the last two axes: removes round-off asymmetry of covariances."""
+    return 0.5 * (P + np.swapaxes(P, -1, -2))
 
 
 def hinf_norm_squared(A, B, C, D=None) -> float:

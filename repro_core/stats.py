@@ -14,6 +14,8 @@ import numpy as np
 from scipy import optimize as _optimize
 from scipy import stats as _stats
 
+from .config import require_generator
+
 __all__ = ["MeanInterval", "t_interval", "paired_difference", "bootstrap_interval", "minimal_detectable_difference"]
 
 
@@ -139,8 +141,7 @@ def bootstrap_interval(samples, rng: np.random.Generator, *, statistic=np.mean, 
     MeanInterval
         ``mean`` holds the statistic of the data (not necessarily a mean); ``std`` is None.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     data = tuple(np.asarray(x, dtype=float).ravel() for x in samples) if isinstance(samples, tuple) \
         else (np.asarray(samples, dtype=float).ravel(),)
     for x in data:

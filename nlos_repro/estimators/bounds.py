@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ellipe
 
+from repro_core.linsys import symmetrize as _sym
+
 from .kalman import AdditiveGaussianModel, LocalizationModel
 
 __all__ = ["PosteriorCRLB", "posterior_crlb", "BOUND_FORMS"]
@@ -248,7 +250,3 @@ def _position_rmse(cov, index):
     idx = list(index)
     block = cov[:, idx][:, :, idx]
     return np.sqrt(np.trace(block, axis1=1, axis2=2))
-
-
-def _sym(P):
-    return 0.5 * (P + np.swapaxes(P, -1, -2))

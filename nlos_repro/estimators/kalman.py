@@ -60,7 +60,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from repro_core.linsys import as_matrix, as_square
+from repro_core.config import require_generator
+from repro_core.linsys import as_matrix, as_square, symmetrize as _sym, transpose_last as _t
 
 from ..model import output_jacobian, output_map
 from ..smoothing import companion_matrices
@@ -523,7 +524,7 @@ class ExtendedKalmanFilter:
         FilterEstimates
         """
         Z, U = check_data(self.model, measurements, inputs)
-        _check_optional_rng(rng)
+        require_generator(rng, optional=True)
         return _run_gaussian_filter(self.model, Z, U, self._predict, self._update, self.store_covariances)
 
     def _predict(self, x, P, u):
@@ -633,7 +634,7 @@ class UnscentedKalmanFilter:
     def run(self, measurements, inputs, rng=None):
         """Filter R runs at once (same arguments and result as :meth:`ExtendedKalmanFilter.run`)."""
         Z, U = check_data(self.model, measurements, inputs)
-        _check_optional_rng(rng)
+        require_generator(rng, optional=True)
         return _run_gaussian_filter(self.model, Z, U, self._predict, self._update, self.store_covariances)
 
     def sigma_points(self, x, P):
@@ -732,19 +733,6 @@ def _check_model(model):
         raise TypeError(f"model: expected an AdditiveGaussianModel (e.g. LocalizationModel), "
                         f"got {type(model).__name__}")
     return model
-
-
-def _check_optional_rng(rng):
-    if rng is not None and not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected None or a numpy.random.Generator, got {type(rng).__name__}")
-
-
-def _t(a):
-    return np.swapaxes(a, -1, -2)
-
-
-def _sym(P):
-    return 0.5 * (P + _t(P))
 
 
 def _vector(value, name, shape):

@@ -82,6 +82,9 @@ import numpy as np
 from scipy.special import logsumexp
 from scipy.stats import chi2
 
+from repro_core.config import require_generator
+from repro_core.linsys import transpose_last as _t
+
 from ..model import output_jacobian, output_map
 from .kalman import AdditiveGaussianModel, FilterEstimates, LocalizationModel, check_data, wrap_angle
 
@@ -366,8 +369,7 @@ def systematic_resample(weights, rng):
     numpy.ndarray of int, shape (R, N)
         Indices of the selected particles, sorted in each row.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     w = np.asarray(weights, dtype=float)
     if w.ndim != 2 or w.shape[1] < 1:
         raise ValueError(f"weights: expected shape (R, N), got {w.shape}")
@@ -518,7 +520,3 @@ def _positive_int(value, name):
     if value < 1:
         raise ValueError(f"{name}: must be a positive integer, got {value!r}")
     return int(value)
-
-
-def _t(a):
-    return np.swapaxes(a, -1, -2)

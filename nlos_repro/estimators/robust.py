@@ -86,6 +86,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import logsumexp
 
+from repro_core.config import require_generator
+from repro_core.linsys import symmetrize as _sym, transpose_last as _t
+
 from .kalman import (
     AdditiveGaussianModel,
     FilterEstimates,
@@ -421,7 +424,7 @@ class InteractingMultipleModelFilter:
         """
         sw = self.switching
         Z, U = check_data(sw.model, measurements, inputs)
-        _check_optional_rng(rng)
+        require_generator(rng, optional=True)
         R, T1, _ = Z.shape
         modes, Pi = sw.modes, sw.transition_matrix
         M, N = modes.shape[0], sw.n_states
@@ -498,8 +501,7 @@ class RaoBlackwellizedParticleFilter:
         RobustEstimates
             States (R, T+1, n+q) as for the IMM; ``ess`` and ``resampled`` filled in.
         """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+        require_generator(rng)
         sw = self.switching
         Z, U = check_data(sw.model, measurements, inputs)
         R, T1, _ = Z.shape
@@ -613,7 +615,7 @@ class GatedExtendedKalmanFilter:
         """
         model = self.model
         Z, U = check_data(model, measurements, inputs)
-        _check_optional_rng(rng)
+        require_generator(rng, optional=True)
         R, T1, _ = Z.shape
         n, q, W = model.n_states, self.gains.shape[1], self.window
         G = self.gains
@@ -693,16 +695,3 @@ def _positive_int(value, name):
     if isinstance(value, bool) or int(value) != value or value < 1:
         raise ValueError(f"{name}: must be a positive integer, got {value!r}")
     return int(value)
-
-
-def _check_optional_rng(rng):
-    if rng is not None and not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected None or a numpy.random.Generator, got {type(rng).__name__}")
-
-
-def _t(a):
-    return np.swapaxes(a, -1, -2)
-
-
-def _sym(P):
-    return 0.5 * (P + _t(P))

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from repro_core.config import require_generator
+
 from .design import TrackingController, loop_matrices
 from .observer import ReferencePlan
 
@@ -201,8 +203,7 @@ def worst_case_gain(loop: LoopTrajectory, rng: np.random.Generator, *, channels=
     GainEstimate
         A gain of exactly 0 means no selected channel reaches the performance output.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError(f"max_iterations: must be a positive integer, got {max_iterations!r}")
     if not (np.isfinite(rtol) and rtol > 0):

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from repro_core.config import require_generator
 from repro_core.stats import t_interval
 
 from ..config import SectionV
@@ -120,8 +121,7 @@ def simulate_closed_loop(cfg: SectionV, ctrl: TrackingController, n_runs: int, r
     -------
     ClosedLoopRun
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    require_generator(rng)
     if int(n_runs) != n_runs or n_runs < 1:
         raise ValueError(f"n_runs: must be a positive integer, got {n_runs!r}")
     if not isinstance(ctrl, TrackingController):

@@ -69,3 +69,11 @@ def test_pbh_agrees_with_the_kalman_rank_test_of_python_control():
     A = np.diag([0.5, 1.0])
     B = np.array([[1.0], [0.0]])
     assert np.linalg.matrix_rank(control.ctrb(A, B)) == 1 and len(linsys.uncontrollable_modes(A, B)) == 1
+
+
+def test_batched_transpose_and_symmetrize():
+    a = np.arange(24.0).reshape(2, 3, 4)
+    assert linsys.transpose_last(a).shape == (2, 4, 3) and np.array_equal(linsys.transpose_last(a)[1], a[1].T)
+    P = np.random.default_rng(0).standard_normal((5, 3, 3))
+    S = linsys.symmetrize(P)
+    assert np.array_equal(S, linsys.transpose_last(S)) and np.allclose(S[2], 0.5 * (P[2] + P[2].T))

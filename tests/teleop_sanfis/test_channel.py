@@ -11,13 +11,6 @@ from teleop_sanfis.config import ConfigError, TeleopConfig
 from teleop_sanfis.controller import TeleopController
 
 
-@pytest.fixture(scope="module")
-def study():
-    cfg = TeleopConfig()
-    result = channel.channel_study(cfg, channel.study_rng(cfg))
-    return cfg, result, channel.study_rows(result, cfg)
-
-
 def test_zero_delay_reproduces_the_undelayed_coupling_of_the_controller():
     """At zero delay both layers are the direct coupling: the master displays -K_f Theta_s of the same sample."""
     cfg = TeleopConfig(human_tremor_std=0.0)

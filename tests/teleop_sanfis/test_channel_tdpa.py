@@ -9,13 +9,6 @@ from teleop_sanfis import channel, passivity
 from teleop_sanfis.config import ConfigError, TeleopConfig
 
 
-@pytest.fixture(scope="module")
-def study():
-    cfg = TeleopConfig()
-    result = channel.channel_study(cfg, channel.study_rng(cfg))
-    return cfg, result, channel.study_rows(result, cfg)
-
-
 def test_port_energies_integrate_the_port_power_of_a_known_signal():
     h = 1e-3
     t = np.arange(0.0, math.pi, h)
