@@ -468,8 +468,17 @@ def valid_bound_check(errors, bounds, *, confidence=0.99) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def bound_rows(cfg: SectionV, sc: Scenario) -> dict:
+def bound_rows(cfg: SectionV, sc: Scenario, *, pose_bound=None, augmented=True) -> dict:
     """Every bound of the study on a scenario, pooled form (:func:`nlos_repro.estimators.told.pooled_bound_rmse`).
+
+    Parameters
+    ----------
+    cfg : SectionV
+    sc : Scenario
+    pose_bound : PosteriorCRLB, optional
+        The bias-free PCRLB of the pose model on ``sc`` if already computed (not computed again).
+    augmented : bool, optional
+        Include the PCRLB of the augmented model (default True).
 
     Returns
     -------
@@ -480,9 +489,10 @@ def bound_rows(cfg: SectionV, sc: Scenario) -> dict:
     """
     pose = baseline_model(cfg, "pose")
     mean, std = excess_prior(cfg)
-    bounds = {"PCRLB pose model": posterior_crlb(pose, sc.states, sc.inputs),
-              "PCRLB augmented model": posterior_crlb(baseline_model(cfg, "augmented"), sc.states, sc.inputs),
-              "told-episodes bound": told_episodes_crlb(pose, sc.states, sc.inputs,
+    bounds = {"PCRLB pose model": posterior_crlb(pose, sc.states, sc.inputs) if pose_bound is None else pose_bound}
+    if augmented:
+        bounds["PCRLB augmented model"] = posterior_crlb(baseline_model(cfg, "augmented"), sc.states, sc.inputs)
+    bounds |= {"told-episodes bound": told_episodes_crlb(pose, sc.states, sc.inputs,
                                                         episode_design(cfg.nlos_episodes, sc.timepts, cfg.c, cfg.nlos_ramp),
                                                         mean, std),
               "NLOS receivers discarded bound": posterior_crlb(pose, sc.states, sc.inputs,

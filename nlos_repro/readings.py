@@ -128,22 +128,7 @@ def reading_row(cfg: SectionV, designs: dict, ts, changes: dict, n_runs: int, rn
     sc = simulate_localization(c, n_runs, scenario_rng)
     hinf = {name: (d, run_hinf(c, d, ts, sc)) for name, d in designs.items()}
     base = run_baselines(c, sc, filter_rng, filters=tuple(filters), kinds=("pose",), n_particles=n_particles)
-    errors = pose_errors(sc, hinf, base)
-    bound = posterior_crlb(baseline_model(c, "pose"), sc.states, sc.inputs)
-    out = {
-        "filters": {k: t_interval(np.mean(v[:, 1:], axis=1)) for k, v in errors.items()},
-        "bounds": {"PCRLB predicted, RMSE": bound.average_position_rmse(predicted=True),
-                   "PCRLB filtered, RMSE": bound.average_position_rmse(),
-                   "PCRLB predicted, mean-error form": bound.average_gaussian_mean_error(predicted=True),
-                   "PCRLB filtered, mean-error form": bound.average_gaussian_mean_error()},
-    }
-    if oracle:
-        pooled = bound_rows(c, sc)
-        for name in ("told-episodes bound", "NLOS receivers discarded bound"):
-            for form in ("filtered", "predicted"):
-                out["bounds"][f"{name} {form}, RMSE"] = pooled[f"{name}, {form}"]
-        out["rmse"] = {k: rmse(v[:, 1:]) for k, v in errors.items()}
-    return out
+    return _reading_summary(c, sc, pose_errors(sc, hinf, base), oracle=oracle)
 
 
 def smoothing_model_bias(model, n_runs, n_steps, rng):
@@ -258,7 +243,11 @@ def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_r
 
     Each realisation draws its episodes, then ``n_runs`` scenario runs under them
     (:func:`reading_row`). The summary interval of a filter is the t-interval of its
-    per-realisation means, so it includes the realisation-to-realisation spread.
+    per-realisation means, so it includes the realisation-to-realisation spread. The filters (15)
+    and the baselines that neither draw random numbers nor are told the episodes run once on the
+    runs of all realisations stacked (each run is filtered on its own: the numbers of one call per
+    realisation, which a test checks); the particle filters (the realisation's generator) and the
+    genies run per realisation.
 
     ``filters`` are the baselines run (:func:`reading_row`); every realisation also gets its
     two NLOS bounds, and per filtered estimate ``valid_ratio`` is the t-interval over the
@@ -274,13 +263,40 @@ def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_r
     """
     if int(n_realisations) != n_realisations or n_realisations < 2:
         raise ValueError(f"n_realisations: need an integer >= 2 for an interval, got {n_realisations!r}")
-    episodes, rows = [], []
+    for name, d in designs.items():
+        if not isinstance(d, FilterDesign):
+            raise TypeError(f"designs[{name!r}]: expected a FilterDesign, got {type(d).__name__}")
+    filters = tuple(filters)
+    episodes, configs, scenarios, filter_rngs = [], [], [], []
     for r in rng.spawn(int(n_realisations)):
         draw, run_rng = r.spawn(2)
         eps = random_nlos_episodes(cfg, draw)
         episodes.append(eps)
-        rows.append(reading_row(cfg, designs, ts, {"nlos_episodes": eps}, n_runs, run_rng, n_particles=n_particles,
-                                filters=filters, oracle=True))
+        c = dataclasses.replace(cfg, nlos_episodes=eps)
+        scenario_rng, filter_rng = run_rng.spawn(2)
+        configs.append(c)
+        scenarios.append(simulate_localization(c, n_runs, scenario_rng))
+        filter_rngs.append(filter_rng)
+    # the filters (15) and the baselines that neither draw random numbers nor are told the episodes do not
+    # depend on the realisation: one run over all realisations' runs (the same numbers as one run per
+    # realisation, each run is filtered on its own), split back per realisation below
+    batched = tuple(f for f in filters if f not in _PER_REALISATION)
+    joint = _stacked_scenario(scenarios)
+    hinf_all = {name: (d, run_hinf(cfg, d, ts, joint)) for name, d in designs.items()}
+    base_all = run_baselines(cfg, joint, None, filters=batched, kinds=("pose",)) if batched else {}
+    errors_all = pose_errors(joint, hinf_all, base_all)
+    rows = []
+    for k, (c, sc, filter_rng) in enumerate(zip(configs, scenarios, filter_rngs)):
+        part = slice(k * int(n_runs), (k + 1) * int(n_runs))
+        own = run_baselines(c, sc, filter_rng, filters=tuple(f for f in filters if f in _PER_REALISATION),
+                            kinds=("pose",), n_particles=n_particles)
+        own_errors = pose_errors(sc, {}, own)
+        errors = {label: errors_all[label][part] for label in errors_all if label.startswith("H-inf ")}
+        for name in filters:     # the order of reading_row's table
+            for form in ("filtered", "predicted"):
+                label = f"{name} pose ({form})"
+                errors[label] = own_errors[label] if name in _PER_REALISATION else errors_all[label][part]
+        rows.append(_reading_summary(c, sc, errors, oracle=True))
     labels = rows[0]["filters"]
     summary = {k: t_interval([row["filters"][k].mean for row in rows]) for k in labels}
     def ratio(bound):
@@ -291,3 +307,39 @@ def nlos_realisations(cfg: SectionV, designs: dict, ts, n_realisations: int, n_r
             "valid_ratio": ratio("told-episodes bound filtered, RMSE"),
             "discarded_ratio": ratio("NLOS receivers discarded bound filtered, RMSE")}
 
+
+# ============================================================================ helpers
+
+#: Baselines that draw random numbers (their generator is the realisation's) or are told the episodes:
+#: :func:`nlos_realisations` runs them per realisation.
+_PER_REALISATION = ("PF", "PF/FIR", "RBPF", "NLOS-discarding EKF", "told-episodes EKF")
+
+
+def _reading_summary(c, sc, errors, *, oracle):
+    """The ``filters`` / ``bounds`` (/ ``rmse``) entries of :func:`reading_row` from the errors (62)."""
+    bound = posterior_crlb(baseline_model(c, "pose"), sc.states, sc.inputs)
+    out = {
+        "filters": {k: t_interval(np.mean(v[:, 1:], axis=1)) for k, v in errors.items()},
+        "bounds": {"PCRLB predicted, RMSE": bound.average_position_rmse(predicted=True),
+                   "PCRLB filtered, RMSE": bound.average_position_rmse(),
+                   "PCRLB predicted, mean-error form": bound.average_gaussian_mean_error(predicted=True),
+                   "PCRLB filtered, mean-error form": bound.average_gaussian_mean_error()},
+    }
+    if oracle:
+        pooled = bound_rows(c, sc, pose_bound=bound, augmented=False)
+        for name in ("told-episodes bound", "NLOS receivers discarded bound"):
+            for form in ("filtered", "predicted"):
+                out["bounds"][f"{name} {form}, RMSE"] = pooled[f"{name}, {form}"]
+        out["rmse"] = {k: rmse(v[:, 1:]) for k, v in errors.items()}
+    return out
+
+
+def _stacked_scenario(scenarios):
+    """The runs of several scenarios (same horizon) as one :class:`~nlos_repro.scenario.Scenario`.
+
+    The per-run arrays are stacked; the fields of one realisation (``sensor_bias``, ``actuator_bias``)
+    are the first scenario's and are not read by the filters run on the stack.
+    """
+    first = scenarios[0]
+    return dataclasses.replace(first, **{name: np.concatenate([getattr(sc, name) for sc in scenarios])
+                                         for name in ("states", "inputs", "measurements", "disturbance", "noise")})

@@ -21,6 +21,8 @@ serially (``backend="sequential"``): parallel tasks compete for the cores.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import time
 
 import joblib
@@ -134,7 +136,7 @@ def sensitivity_task(choice, label, changes, n_runs, n_particles, seed):
 
     cfg = dataclasses.replace(SectionV(), **changes)
     ts = build_ts_model(cfg)
-    design = design_filters(cfg, ts, include_pose_only=False)["smoothing"]
+    design = _smoothing_design(cfg, ts, design_filters)
     sc = simulate_localization(cfg, n_runs, np.random.default_rng(seed))
     hinf = run_hinf(cfg, design, ts, sc).predicted[..., design.system.pose_slice]
     particles = n_particles if "pf_particles" not in changes else cfg.pf_particles
@@ -181,7 +183,7 @@ def complexity_task(n_rules, d, share_gains, repeats=1):
     coeffs = tuple(weights / weights.sum())
     xp, yp, tp = grids[n_rules]
     cfg = dataclasses.replace(SectionV(), d=d, a_paper=coeffs, x_points=xp, y_points=yp, theta_points_deg=tp)
-    ts = build_ts_model(cfg, n_grid=61)
+    ts = _ts_model(cfg.local_model, xp, yp, tp, build_ts_model)   # one per rule grid (it does not depend on d)
     fs = filter_system(cfg, ts)
     best, res = np.inf, None
     for _ in range(repeats):
@@ -313,7 +315,7 @@ def pf_sweep_task(reading, changes, kind, filter, n_particles, regularize, bandw
 
     paper = CLAIMS["avgerr_pf"].value
     cfg = dataclasses.replace(SectionV(), **changes)
-    sc = simulate_localization(cfg, n_runs, np.random.default_rng(scenario_seed))
+    sc = _sweep_scenario(_hashable(changes), int(n_runs), int(scenario_seed), simulate_localization)
     flt = configured_particle_filter(cfg, baseline_model(cfg, kind), hybrid=(filter == "PF/FIR"),
                                      n_particles=n_particles, regularize=regularize,
                                      bandwidth_scale=bandwidth_scale if regularize else 1.0)
@@ -497,3 +499,62 @@ def hybrid_divergence_study(cfg: SectionV | None = None, *, n_runs=20, seed=None
                      "resets_per_run": float(est.recovered.sum(axis=1).mean()),
                      "reset_steps": [np.flatnonzero(r).tolist() for r in est.recovered]})
     return rows
+
+
+# ============================================================================ helpers
+
+#: Theorem 1 designs of this process, by the matrices they are solved for (see :func:`_smoothing_design`).
+_DESIGNS: dict = {}
+
+
+def _smoothing_design(cfg, ts, design_filters):
+    """The Theorem 1 design with the smoothing model, solved once per process for the same problem.
+
+    Most alternatives of :func:`sensitivity_tasks` (reference, NLOS shapes, particle count, noise
+    readings) leave the design problem as it is; the design is keyed by the bytes and shapes of
+    A_bar, H_bar, C_bar and Q, so the same problem is not solved again by the same worker (the
+    solution is the same: the solver is deterministic).
+    """
+    from .augmented import filter_system
+
+    fs = filter_system(cfg, ts)
+    arrays = (fs.A_bar, fs.H_bar, *fs.C_bar, cfg.filter_Q())
+    digest = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(a, dtype=float)
+        digest.update(repr(a.shape).encode())
+        digest.update(a.tobytes())
+    key = digest.hexdigest()
+    if key not in _DESIGNS:
+        if len(_DESIGNS) >= 32:
+            _DESIGNS.clear()
+        _DESIGNS[key] = design_filters(cfg, ts, include_pose_only=False)["smoothing"]
+    return _DESIGNS[key]
+
+
+def _hashable(value):
+    """A dict of configuration changes (values: numbers, strings, nested tuples) as a hashable key."""
+    if isinstance(value, dict):
+        return tuple(sorted((k, _hashable(v)) for k, v in value.items()))
+    if isinstance(value, list | tuple):
+        return tuple(_hashable(v) for v in value)
+    return value
+
+
+@functools.lru_cache(maxsize=8)
+def _sweep_scenario(changes, n_runs, seed, simulate):
+    """The scenario of one reading of the particle-filter sweep, simulated once for all its settings.
+
+    Every setting of a reading runs on the same scenario (:func:`pf_sweep_tasks`); the filters
+    do not modify it.
+    """
+    cfg = dataclasses.replace(SectionV(), **{k: v for k, v in changes})
+    return simulate(cfg, n_runs, np.random.default_rng(seed))
+
+
+@functools.lru_cache(maxsize=8)
+def _ts_model(local_model, x_points, y_points, theta_points_deg, build):
+    """The T-S model of one rule grid of :func:`complexity_task` (it reads only the grid and the local model)."""
+    cfg = dataclasses.replace(SectionV(), local_model=local_model, x_points=x_points, y_points=y_points,
+                              theta_points_deg=theta_points_deg)
+    return build(cfg, n_grid=61)

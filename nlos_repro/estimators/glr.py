@@ -46,7 +46,7 @@ import numpy as np
 from repro_core.config import require_generator
 from repro_core.linsys import symmetrize as _sym, transpose_last as _t
 
-from .kalman import LocalizationModel, check_data
+from .kalman import LocalizationModel, check_data, pose_block_predict
 from .robust import RobustEstimates, nlos_gains
 
 __all__ = ["WindowGLRLocalizer", "identification_margin"]
@@ -136,17 +136,18 @@ class WindowGLRLocalizer:
         inputs : array_like, shape (R, T, 2)
         rng : None, optional
             Unused (deterministic).
-        record_onset : int, optional
-            Also return, for the hypotheses with onset at this step, each receiver's signed
-            GLR statistic at every later step within the window (the identification
-            diagnostic of :func:`identification_margin`).
+        record_onset : int or sequence of int, optional
+            Also return, for the hypotheses with onset at this step (or at each of these steps),
+            each receiver's signed GLR statistic at every later step within the window (the
+            identification diagnostic of :func:`identification_margin`). Recording does not
+            change the filter.
 
         Returns
         -------
         RobustEstimates or (RobustEstimates, numpy.ndarray)
             Pose estimates and ``nlos_probability`` (R, T+1, 4): 1 where the main filter has a
             receiver in NLOS, else 0; with ``record_onset`` also the statistics, shape
-            (R, window, 4) (NaN after a restart).
+            (R, window, 4) (NaN after a restart), or (len(record_onset), R, window, 4) for a sequence.
         """
         Z, U = check_data(self.model, measurements, inputs)
         require_generator(rng, optional=True)
@@ -170,7 +171,9 @@ class WindowGLRLocalizer:
         states = np.empty((R, T1, 3))
         predicted = np.empty((R, T1, 3))
         flags = np.zeros((R, T1, 4))
-        recorded = np.full((R, W, 4), np.nan)
+        single = record_onset is not None and np.ndim(record_onset) == 0
+        onsets = [] if record_onset is None else [int(o) for o in np.atleast_1d(record_onset)]
+        recorded = np.full((len(onsets), R, W, 4), np.nan)
         eye = np.eye(n)
         runs = np.arange(R)
         log_prior = np.log(self.p_change) - np.log1p(-self.p_change)
@@ -200,10 +203,12 @@ class WindowGLRLocalizer:
             x = x + (K @ e[..., None])[..., 0]
             IKH = eye - K @ H
             P = _sym(IKH @ P @ _t(IKH) + K @ Rn @ _t(K))
-            if record_onset is not None and 0 <= t - int(record_onset) < W:
+            due = [j for j, o in enumerate(onsets) if 0 <= t - o < W]
+            if due:
                 with np.errstate(divide="ignore", invalid="ignore"):
                     full = np.where(alive & (acc_c > 0), acc_a * np.abs(acc_a) / acc_c, np.nan)
-                recorded[:, t - int(record_onset)] = full[:, :, int(record_onset) % W]
+                for j in due:
+                    recorded[j, :, t - onsets[j]] = full[:, :, onsets[j] % W]
             # marginal likelihood ratio of each hypothesis against "no change" (Gaussian prior on its amplitude)
             ending = active & np.isinf(t_end)
             testable = (~active | ending)[:, :, None] & alive
@@ -249,20 +254,17 @@ class WindowGLRLocalizer:
                 t_end[rr, k] = np.inf
             flags[:, t] = active
             if t < T1 - 1:
-                F = np.broadcast_to(eye, (R, n, n)).copy()
-                F[:, :3, :3] = model.transition_jacobian(x[:, :3], U[:, t])
-                xn = x.copy()
-                xn[:, :3] = model.transition(x[:, :3], U[:, t])
-                x = xn
                 Q = np.zeros((R, n, n))
                 Q[:, :3, :3] = model.process_cov
                 Q[:, 3:, 3:] = active[:, :, None] * np.eye(4) * self.walk_std**2
-                P = _sym(F @ P @ _t(F) + Q)
+                x, P, F = pose_block_predict(model, x, P, U[:, t], Q)
                 mu = np.einsum("rnm,rkwm->rkwn", F, mu_post)
             else:
                 mu = mu_post
         out = RobustEstimates(states=states, predicted=predicted, position_index=(0, 1), nlos_probability=flags)
-        return out if record_onset is None else (out, recorded)
+        if record_onset is None:
+            return out
+        return out, (recorded[0] if single else recorded)
 
 
 def identification_margin(model, measurements, inputs, episodes, *, window=60, lags=(5, 10, 20, 40, 59)):
@@ -284,9 +286,9 @@ def identification_margin(model, measurements, inputs, episodes, *, window=60, l
     """
     loc = WindowGLRLocalizer(model, window=window, commit=1.0)
     rows = []
-    for receiver, start, end, _ in episodes:
-        onset = int(round(start))
-        _, rec = loc.run(measurements, inputs, record_onset=onset)
+    onsets = [int(round(start)) for _, start, _, _ in episodes]
+    _, recs = loc.run(measurements, inputs, record_onset=onsets) if onsets else (None, [])   # one run records every onset
+    for (receiver, start, end, _), onset, rec in zip(episodes, onsets, recs):
         for lag in lags:
             if lag >= window or onset + lag >= np.shape(measurements)[1] or start + lag > end:
                 continue

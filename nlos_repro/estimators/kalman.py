@@ -77,6 +77,7 @@ __all__ = [
     "UnscentedKalmanFilter",
     "wrap_angle",
     "check_data",
+    "pose_block_predict",
 ]
 
 #: The two state models of the localization problem.
@@ -154,11 +155,10 @@ class AdditiveGaussianModel:
 
     def innovation(self, measurements, predicted_outputs):
         """z - h, with the angle outputs wrapped to (-pi, pi] when ``wrap_angles``."""
-        e = np.asarray(measurements, dtype=float) - predicted_outputs
+        e = np.asarray(measurements, dtype=float) - predicted_outputs   # a new array: wrapped in place
         if self.wrap_angles and self.angle_outputs:
-            e = e.copy()
-            idx = list(self.angle_outputs)
-            e[..., idx] = wrap_angle(e[..., idx])
+            for i in self.angle_outputs:
+                e[..., i] = wrap_angle(e[..., i])
         return e
 
     @property
@@ -670,6 +670,36 @@ def wrap_angle(angle):
     """Wrap angles to (-pi, pi]."""
     angle = np.asarray(angle, dtype=float)
     return np.pi - np.mod(np.pi - angle, 2 * np.pi)
+
+
+def pose_block_predict(model, x, P, u, Q):
+    """EKF time update of a state [X; a] whose extra entries a are held: X <- f(X, u), a <- a.
+
+    P <- F P F^T + Q with F = diag(dX(t+1)/dX(t), I); used by the told-episodes EKF
+    (:mod:`~nlos_repro.estimators.told`) and the windowed GLR localizer
+    (:mod:`~nlos_repro.estimators.glr`).
+
+    Parameters
+    ----------
+    model : AdditiveGaussianModel
+        The pose model (its 3 states first in x).
+    x : numpy.ndarray, shape (R, n)
+    P : numpy.ndarray, shape (R, n, n)
+    u : numpy.ndarray, shape (R, p)
+    Q : numpy.ndarray, shape (n, n) or (R, n, n)
+        Process covariance of [X; a].
+
+    Returns
+    -------
+    x, P, F
+        The predicted mean and covariance and the Jacobian F, shape (R, n, n).
+    """
+    R, n = x.shape
+    F = np.broadcast_to(np.eye(n), (R, n, n)).copy()
+    F[:, :3, :3] = model.transition_jacobian(x[:, :3], u)
+    xn = x.copy()
+    xn[:, :3] = model.transition(x[:, :3], u)
+    return xn, _sym(F @ P @ _t(F) + Q), F
 
 
 def check_data(model, measurements, inputs):

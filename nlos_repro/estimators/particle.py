@@ -199,7 +199,7 @@ class RegularizedParticleFilter:
         L0 = np.linalg.cholesky(model.initial_cov)
         particles = model.initial_mean + rng.standard_normal((R, N, n)) @ L0.T
         logw = np.full((R, N), -np.log(N))
-        G = model.process_noise_sqrt
+        add_noise = _noise_adder(model.process_noise_sqrt)
         states = np.empty((R, T1, n))
         predicted = np.empty((R, T1, n))
         ess = np.empty((R, T1))
@@ -208,7 +208,7 @@ class RegularizedParticleFilter:
         for t in range(T1):
             if t > 0:
                 particles = model.transition(particles, U[:, t - 1, None, :])
-                particles += rng.standard_normal((R, N, G.shape[1])) @ G.T
+                add_noise(particles, rng)
             w = np.exp(logw)
             predicted[:, t] = _weighted_mean(w, particles)
             d2 = self._residual_norms(particles, Z[:, t])
@@ -223,8 +223,12 @@ class RegularizedParticleFilter:
             states[:, t] = _weighted_mean(w, particles)
             ess[:, t] = effective_sample_size(w)
             rows = np.flatnonzero(ess[:, t] < self.resample_threshold * N)
-            if rows.size:
-                particles[rows] = self._resample(particles[rows], w[rows], rng)
+            if rows.size == R:      # every run (the usual case here): no copies of the particle arrays
+                particles = self._resample(particles, w, rng, mean=states[:, t])
+                logw[:] = -np.log(N)
+                resampled[:, t] = True
+            elif rows.size:
+                particles[rows] = self._resample(particles[rows], w[rows], rng, mean=states[rows, t])
                 logw[rows] = -np.log(N)
                 resampled[rows, t] = True
         return FilterEstimates(states=states, predicted=predicted, position_index=tuple(model.position_index),
@@ -233,7 +237,8 @@ class RegularizedParticleFilter:
 
     def _residual_norms(self, particles, z):
         e = self.model.innovation(z[:, None, :], self.model.output(particles))
-        we = e @ self._whitening.T
+        W = self._whitening
+        we = e * np.diag(W) if _is_diagonal(W) else e @ W.T   # R diagonal: the same numbers, no matmul
         return np.einsum("rni,rni->rn", we, we)
 
     def _detect_failure(self, d2):
@@ -242,17 +247,18 @@ class RegularizedParticleFilter:
     def _recover(self, rows, particles, logw, Z, U, t, rng):
         return particles, logw  # the plain RPF never declares a failure
 
-    def _resample(self, particles, w, rng):
+    def _resample(self, particles, w, rng, mean=None):
+        """Systematic resampling, then the kernel jitter; ``mean``: the weighted mean of ``particles`` if known."""
         idx = systematic_resample(w, rng)
-        new = np.take_along_axis(particles, idx[..., None], axis=1)
+        new = _gather(particles, idx)
         if self.regularize and self.bandwidth > 0:
-            d = particles - _weighted_mean(w, particles)[:, None, :]
+            d = particles - (_weighted_mean(w, particles) if mean is None else mean)[:, None, :]
             cov = _t(d * w[..., None]) @ d                  # sum_n w_n d_n d_n^T (BLAS, not a 3-operand einsum)
             n = cov.shape[-1]
             load = self.jitter * np.trace(cov, axis1=1, axis2=2) / n + 1e-300
             D = np.linalg.cholesky(cov + load[:, None, None] * np.eye(n))
             eps = rng.standard_normal(new.shape)
-            new = new + (self.bandwidth * self.kernel_scales) * (eps @ _t(D))
+            new += (self.bandwidth * self.kernel_scales) * (eps @ _t(D))
         return new
 
 
@@ -310,7 +316,7 @@ class HybridParticleFIRFilter(RegularizedParticleFilter):
         N = particles.shape[1]
         w = np.exp(logw)
         idx = systematic_resample(w, rng)
-        particles = np.take_along_axis(particles, idx[..., None], axis=1)
+        particles = _gather(particles, idx)
         L = np.linalg.cholesky(self.reset_inflation * cov)
         poses = pose[:, None, :] + np.einsum("rij,rnj->rni", L, rng.standard_normal((len(rows), N, 3)))
         particles[..., model.pose_slice] = poses
@@ -372,7 +378,8 @@ def systematic_resample(weights, rng):
     w = np.asarray(weights, dtype=float)
     if w.ndim != 2 or w.shape[1] < 1:
         raise ValueError(f"weights: expected shape (R, N), got {w.shape}")
-    if np.any(w < 0) or not np.all(np.isfinite(w)) or not np.allclose(w.sum(axis=1), 1.0, atol=1e-8):
+    total = w.sum(axis=1)
+    if not (w.min() >= 0 and np.isfinite(total).all() and np.all(np.abs(total - 1.0) <= 1e-8 + 1e-5)):
         raise ValueError("weights: each row must be non-negative and sum to 1")
     R, N = w.shape
     cdf = np.cumsum(w, axis=1)
@@ -474,6 +481,47 @@ def finite_memory_pose_estimate(model, measurements, inputs, *, iterations=10, g
 def _weighted_mean(w, particles):
     """sum_n w[r, n] particles[r, n, :] as a batched matrix product, shape (R, n)."""
     return (w[:, None, :] @ particles)[:, 0]
+
+
+def _gather(particles, idx):
+    """``particles[r, idx[r, i]]`` for every run r, shape (R, N, n): one flat row gather (no index broadcast)."""
+    R, N, n = particles.shape
+    flat = (idx + N * np.arange(R)[:, None]).ravel()
+    return particles.reshape(R * N, n)[flat].reshape(R, idx.shape[1], n)
+
+
+def _is_diagonal(M):
+    return bool(np.all(M == np.diag(np.diag(M))))
+
+
+def _noise_adder(G):
+    """``add(particles, rng)``: particles += e G^T with e ~ N(0, I_q) of shape (R, N, q), in place.
+
+    When every row of G has at most one nonzero entry (the models here: diagonal blocks), the
+    product is applied entry by entry, which gives the same numbers as the matrix product
+    (each entry is one product g e_j) without the dense (R, N, q) x (q, n) multiplication.
+    """
+    G = np.asarray(G, dtype=float)
+    nz = G != 0
+    if np.all(nz.sum(axis=1) <= 1):
+        rows = np.flatnonzero(nz.any(axis=1))
+        cols = nz[rows].argmax(axis=1)
+        # contiguous runs of (row, column) pairs as slices: no fancy indexing of the particle array
+        blocks, start = [], 0
+        for k in range(1, len(rows) + 1):
+            if k == len(rows) or rows[k] != rows[k - 1] + 1 or cols[k] != cols[k - 1] + 1:
+                blocks.append((slice(rows[start], rows[k - 1] + 1), slice(cols[start], cols[k - 1] + 1),
+                               G[rows[start:k], cols[start:k]]))
+                start = k
+
+        def add(particles, rng):
+            e = rng.standard_normal(particles.shape[:-1] + (G.shape[1],))
+            for r, c, v in blocks:
+                particles[..., r] += e[..., c] * v
+    else:
+        def add(particles, rng):
+            particles += rng.standard_normal(particles.shape[:-1] + (G.shape[1],)) @ G.T
+    return add
 
 
 def _fir_residuals(X, Z, U, rec, c, wn, wv, n_res):

@@ -340,6 +340,40 @@ class NLOSSwitchingModel:
         e, S, _ = self.innovation_terms(x, P, z, mask)
         return _gaussian_loglik(e, np.linalg.cholesky(S))
 
+    def mode_loglik(self, x, P, z, masks):
+        """Log-likelihood of z under every NLOS mask at once, shape (..., K).
+
+        The numbers of ``loglik(x[..., None, :], P[..., None, :, :], z[..., None, :], masks)``
+        (up to rounding), without one H P H^T per mode: with M_k = G diag(mask_k),
+        S_k = Hx Pxx Hx^T + V M_k^T + M_k V^T + M_k Pbb M_k^T + R (V = Hx Pxb), the mode
+        terms as two matrix products over all particles, and the Gaussian density by an
+        unrolled Cholesky factorisation (:func:`_gaussian_loglik_cov`).
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (..., n_states)
+        P : numpy.ndarray, shape (..., n_states, n_states)
+        z : numpy.ndarray, shape broadcastable to (..., m)
+        masks : numpy.ndarray, shape (K, q)
+            NLOS masks (0/1) of the modes.
+        """
+        n, q = self.model.n_states, self.n_receivers
+        lead = x.shape[:-1]
+        pose = x[..., :n]
+        Hx = self.model.output_jacobian(pose)                                  # (..., m, n)
+        A = Hx @ P[..., :n, :n] @ _t(Hx)
+        V = Hx @ P[..., :n, n:n + q]                                           # (..., m, q)
+        M = self.gains * np.asarray(masks, dtype=float)[:, None, :]            # (K, m, q)
+        K, m = M.shape[:2]
+        Mt = M.transpose(2, 0, 1).reshape(q, K * m)                            # [b, (k, j)] = M[k, j, b]
+        T2 = np.moveaxis((V.reshape(-1, q) @ Mt).reshape(lead + (m, K, m)), -2, -3)   # V M_k^T, (..., K, m, m)
+        W = np.einsum("kib,kjc->bckij", M, M).reshape(q * q, K * m * m)
+        T4 = (P[..., n:n + q, n:n + q].reshape(-1, q * q) @ W).reshape(lead + (K, m, m))
+        S = A[..., None, :, :] + T2 + _t(T2) + T4 + self.model.noise_cov
+        zhat = self.model.output(pose)[..., None, :] + (x[..., n:n + q].reshape(-1, q) @ Mt).reshape(lead + (K, m))
+        e = self.model.innovation(np.asarray(z, dtype=float)[..., None, :], zhat)
+        return _gaussian_loglik_cov(e, S)
+
     def reset_bias(self, x, P, which):
         """Set the biases of the receivers in ``which`` (bool, (..., q)) to their prior, uncorrelated."""
         n = self.model.n_states
@@ -527,7 +561,7 @@ class RaoBlackwellizedParticleFilter:
             predicted[:, t] = np.einsum("rp,rpk,rpkn->rn", w, prior_k,
                                         sw.output_state(x[:, :, None, :], mask_all[None, None]))
             x, P = sw.before_update(x, P)
-            ll = sw.loglik(x[:, :, None], P[:, :, None], Z[:, t][:, None, None, :], mask_all[None, None])
+            ll = sw.mode_loglik(x, P, Z[:, t][:, None, :], mask_all)
             logq = logprior + ll
             lognorm = logsumexp(logq, axis=-1)
             q = np.exp(logq - lognorm[..., None])
@@ -660,6 +694,31 @@ def _gaussian_loglik(e, L):
     y = np.linalg.solve(L, e[..., None])[..., 0]
     logdet = 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)
     return -0.5 * (np.sum(y * y, axis=-1) + logdet + e.shape[-1] * _LOG_2PI)
+
+
+def _gaussian_loglik_cov(e, S):
+    """log N(e; 0, S) over leading axes for small S: Cholesky unrolled over the m x m entries.
+
+    The same numbers as :func:`_gaussian_loglik` of ``np.linalg.cholesky(S)`` up to rounding,
+    with one vector operation per entry instead of one LAPACK call per matrix.
+    """
+    m = S.shape[-1]
+    L = [[None] * m for _ in range(m)]
+    y = [None] * m
+    quad = 0.0
+    logdet = 0.0
+    for j in range(m):
+        d = S[..., j, j] - sum(L[j][k] * L[j][k] for k in range(j)) if j else S[..., j, j]
+        if not np.all(d > 0):
+            raise np.linalg.LinAlgError("Matrix is not positive definite")
+        ljj = np.sqrt(d)
+        L[j][j] = ljj
+        for i in range(j + 1, m):
+            L[i][j] = ((S[..., i, j] - sum(L[i][k] * L[j][k] for k in range(j))) if j else S[..., i, j]) / ljj
+        y[j] = ((e[..., j] - sum(L[j][k] * y[k] for k in range(j))) if j else e[..., j]) / ljj
+        quad = quad + y[j] * y[j]
+        logdet = logdet + np.log(ljj)
+    return -0.5 * (quad + 2.0 * logdet + m * _LOG_2PI)
 
 
 def _forced_indices(forced_modes, modes, T1):

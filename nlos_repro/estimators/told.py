@@ -37,7 +37,7 @@ from repro_core.stats import rmse
 
 from ..scenario import episode_signal
 from .bounds import PosteriorCRLB
-from .kalman import FilterEstimates, LocalizationModel, check_data
+from .kalman import FilterEstimates, LocalizationModel, check_data, pose_block_predict
 
 __all__ = ["episode_design", "excess_prior", "told_episodes_crlb", "pooled_bound_rmse",
            "ToldEpisodesExtendedKalmanFilter"]
@@ -236,11 +236,7 @@ class ToldEpisodesExtendedKalmanFilter:
             nis[:, t] = np.einsum("ri,ri->r", e, np.linalg.solve(S, e[..., None])[..., 0])
             states[:, t] = x
             if t < T1 - 1:
-                F = np.broadcast_to(eye, (R, n, n)).copy()
-                F[:, :3, :3] = model.transition_jacobian(x[:, :3], U[:, t])
-                x = x.copy()
-                x[:, :3] = model.transition(x[:, :3], U[:, t])
-                P = _sym(F @ P @ _t(F) + Q)
+                x, P, _ = pose_block_predict(model, x, P, U[:, t], Q)
         return FilterEstimates(states=states, predicted=predicted, position_index=(0, 1), nis=nis)
 
 

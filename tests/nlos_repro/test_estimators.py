@@ -433,3 +433,56 @@ def test_the_motion_model_and_its_jacobian_are_written_once():
     full = lm.embed_poses(X)
     np.testing.assert_array_equal(lm.transition(full, u)[:, lm.pose_slice], motion(X, u))
     np.testing.assert_array_equal(lm.transition_jacobian(full, u)[:, lm.pose_slice, lm.pose_slice], motion_jacobian(X, u))
+
+
+def test_the_noise_of_the_particle_filter_is_the_matrix_product_entry_by_entry():
+    from nlos_repro.estimators.particle import _noise_adder
+
+    for kind in ("pose", "augmented"):
+        G = LocalizationModel.from_config(CFG, kind).process_noise_sqrt
+        start = np.random.default_rng(0).standard_normal((3, 5, G.shape[0]))
+        fast = start.copy()
+        _noise_adder(G)(fast, np.random.default_rng(1))
+        dense = start + np.random.default_rng(1).standard_normal((3, 5, G.shape[1])) @ G.T
+        assert np.array_equal(fast, dense), kind
+    G = np.array([[1.0, 2.0], [0.0, 1.0]])  # two nonzeros in a row: the dense product
+    x = np.zeros((1, 2, 2))
+    _noise_adder(G)(x, np.random.default_rng(2))
+    assert np.allclose(x, np.random.default_rng(2).standard_normal((1, 2, 2)) @ G.T)
+
+
+def test_the_rbpf_mode_likelihoods_match_the_per_mode_ekf_likelihoods():
+    from nlos_repro.estimators.robust import NLOSSwitchingModel, _gaussian_loglik_cov
+
+    rng = np.random.default_rng(3)
+    sw = NLOSSwitchingModel.from_config(CFG)
+    n = sw.n_states
+    x = sw.initial_mean + rng.standard_normal((2, 3, n))
+    A = rng.standard_normal((2, 3, n, n))
+    P = A @ np.swapaxes(A, -1, -2) + np.eye(n)
+    z = sw.model.output(x[..., :3]) + rng.standard_normal((2, 3, 4))
+    masks = sw.modes.astype(float)
+    per_mode = sw.loglik(x[:, :, None], P[:, :, None], z[:, :, None, :], masks[None, None])
+    assert np.allclose(sw.mode_loglik(x, P, z, masks), per_mode, rtol=1e-12, atol=1e-9)
+    S = A[0, 0, :4, :4] @ A[0, 0, :4, :4].T + np.eye(4)
+    e = rng.standard_normal(4)
+    ref = -0.5 * (e @ np.linalg.solve(S, e) + np.linalg.slogdet(S)[1] + 4 * np.log(2 * np.pi))
+    assert np.isclose(_gaussian_loglik_cov(e, S), ref, rtol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        _gaussian_loglik_cov(e, -S)
+
+
+def test_the_pose_block_predict_moves_the_pose_only():
+    from nlos_repro.estimators.kalman import pose_block_predict
+
+    model = LocalizationModel.from_config(CFG, "pose")
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal((2, 5))
+    P = np.broadcast_to(np.eye(5), (2, 5, 5)).copy()
+    u = rng.standard_normal((2, 2))
+    Q = np.diag([0.1, 0.1, 0.01, 0.0, 0.0])
+    xn, Pn, F = pose_block_predict(model, x, P, u, Q)
+    assert np.array_equal(xn[:, 3:], x[:, 3:])
+    assert np.allclose(xn[:, :3], model.transition(x[:, :3], u))
+    assert np.allclose(F[:, :3, :3], model.transition_jacobian(x[:, :3], u)) and np.array_equal(F[:, 3:, 3:], np.broadcast_to(np.eye(2), (2, 2, 2)))
+    assert np.allclose(Pn, F @ P @ np.swapaxes(F, -1, -2) + Q)

@@ -106,3 +106,21 @@ def test_the_bias_generator_reading_draws_the_bias_from_the_smoothing_model(setu
         simulate_localization(cfg, 3, np.random.default_rng(1), sensor_bias=np.zeros((4, 3)))
     row = readings.smoothing_bias_row(cfg, designs, ts, 2, np.random.default_rng(3), n_particles=30)
     assert row["bounds"]["augmented PCRLB filtered, RMSE"] > 0 and "H-inf smoothing (predicted)" in row["filters"]
+
+
+def test_realisations_batched_over_realisations_give_the_rows_of_one_reading_each(setup):
+    cfg, ts, designs = setup
+    filters = ("EKF", "PF", "told-episodes EKF", "GLR window")
+    rng_seed = 31
+    res = readings.nlos_realisations(cfg, designs, ts, 2, 2, np.random.default_rng(rng_seed), n_particles=30,
+                                     filters=filters)
+    for k, r in enumerate(np.random.default_rng(rng_seed).spawn(2)):   # the same generators, one reading at a time
+        draw, run_rng = r.spawn(2)
+        eps = readings.random_nlos_episodes(cfg, draw)
+        assert eps == res["episodes"][k]
+        row = readings.reading_row(cfg, designs, ts, {"nlos_episodes": eps}, 2, run_rng, n_particles=30,
+                                   filters=filters, oracle=True)
+        got = res["rows"][k]
+        assert list(got["filters"]) == list(row["filters"])
+        assert {k2: v.as_dict() for k2, v in got["filters"].items()} == {k2: v.as_dict() for k2, v in row["filters"].items()}
+        assert got["bounds"] == row["bounds"] and got["rmse"] == row["rmse"]

@@ -128,6 +128,19 @@ def test_identification_margin_grows_with_the_window(study):
     assert rows[1]["share_true_best"] >= rows[0]["share_true_best"]
 
 
+def test_glr_records_several_onsets_in_one_run_as_in_one_run_each(study):
+    sc, _, _ = study
+    loc = glr.WindowGLRLocalizer(localization.baseline_model(CFG, "pose"), window=20, commit=1.0)
+    Z, U = sc.measurements[:5], sc.inputs[:5]
+    plain = loc.run(Z, U)
+    est, both = loc.run(Z, U, record_onset=[30, 60])
+    assert both.shape == (2, 5, 20, 4)
+    np.testing.assert_array_equal(est.states, plain.states)             # recording leaves the filter as it is
+    for j, onset in enumerate((30, 60)):
+        _, one = loc.run(Z, U, record_onset=onset)
+        np.testing.assert_array_equal(both[j], one)
+
+
 def test_glr_inputs_are_checked():
     model = localization.baseline_model(CFG, "pose")
     with pytest.raises(ValueError, match="window"):
