@@ -22,7 +22,13 @@ CPU seconds of this process, ``time.process_time``, are the comparable measure)
   runs): test runs only, with the 9 manoeuvre runs, and with the learning curves of ANFIS and
   SANFIS as well (6 more trainings; as notebook 04 runs it; ``--seed-only``: this one alone);
 * ``--profile TOP``: cProfile of that seed as the notebook runs it, the TOP functions by own time;
-* ``--notebook-parts``: CPU time of the serial studies of notebook 04 besides the Monte Carlo.
+* ``--notebook-parts``: CPU time of the serial studies of notebook 04 besides the Monte Carlo;
+* ``--notebook``: CPU seconds (``time.process_time``) of every expensive call of notebook 04 in
+  full mode, as the notebook makes it but on one process (``n_jobs=1``, so that the CPU time of
+  this process is all of it), the compiled kernel's first call (compilation, or loading it from
+  numba's cache), and a SHA-256 digest of every result (so that two versions of the package can
+  be compared: ``PYTHONPATH=/copy/of/old python benchmarks/bench_teleop.py --notebook``).
+  ``--seeds``/``--sensitivity-seeds`` scale it down.
 
 Measured on the 2-core development machine (Intel Xeon with AVX-512, Linux 6.18), before and
 after the float closed loop of :func:`teleop_sanfis.controller.simulate` (issue 21; "before" is
@@ -60,6 +66,38 @@ the same minutes, load average 1.5-1.9):
 Every run is bit-identical before and after (all statistics, runs, learning curves, settling
 times and R^2 of seed 1 compared exactly; ``tests/teleop_sanfis/test_fast_loop.py`` compares
 the loop against the reference loop).
+
+The compiled closed loop (issue 21, :mod:`teleop_sanfis.kernel`, numba 0.68.1): ``--notebook``,
+CPU seconds of this process per call, before (``PYTHONPATH`` on a copy of the package at the
+commit before) and after, both run in the same minutes at load 17-23 (six other helpers' jobs on
+the 2 cores; the wall times, 5-10x the CPU, mean nothing here):
+
+===============================================  ==========  =========  =======
+notebook 04 call (full mode, one process)          before (s)  after (s)  ratio
+===============================================  ==========  =========  =======
+``monte_carlo`` (10 seeds x 9 methods)                  164.7       55.1     3.0
+``compensators.input_selection``                          1.2        1.1     1.1
+``studies.passivity_vs_period``                           1.4        0.1      14
+``channel.channel_study`` (no closed loop)                0.8        1.2     0.7
+``sensitivity.sensitivity_rows`` (3 seeds)              129.7       36.5     3.6
+``studies.accumulator_rule_study``                        5.8        0.3      19
+``studies.integration_check`` (Radau, by design)         14.2       14.1     1.0
+first call of the kernels (numba's cache loaded)            -        0.3
+total                                                   317.8      108.7     2.9
+===============================================  ==========  =========  =======
+
+Every result digest printed by ``--notebook`` is the same before and after (Monte Carlo seeds,
+the runs of seed 0, input selection, passivity vs period, channel study, sensitivity rows,
+accumulator rules, integration check): the numbers are unchanged, bit for bit. Of a seed as the
+notebook runs it (load 17.7), 6.3 s CPU after against 17.8 s before: 5.0 s are the 12 ANFIS
+trainings (unchanged; now most of the cost), 0.66 s the 12 runs with a fuzzy compensator and
+0.44 s the 7 others. A closed-loop period costs about 6 us compiled (the fuzzy network's power
+and rule outputs are numpy calls from inside the loop, about 5 us of it), against 111-137 us in
+Python. Compiling the kernels in a fresh clone (empty cache, ``NUMBA_CACHE_DIR`` on an empty
+directory) took 10.6 s CPU at load 18, loading them from the cache 0.56 s, importing numba 0.3 s;
+installing numba and llvmlite with pip 3.8 s CPU (12.8 s wall). After this table the Radau
+replay's right-hand side became compiled as well (``kernel.rhs``): ``integration_check`` of 2 s,
+4.7 s CPU before, 3.4 s after (load 20), the same differences bit for bit.
 """
 
 from __future__ import annotations
@@ -136,6 +174,11 @@ def main():
                         help="only the seed as the notebook runs it (and --profile)")
     parser.add_argument("--notebook-parts", action="store_true",
                         help="only the CPU time of notebook 04's serial studies besides the Monte Carlo")
+    parser.add_argument("--notebook", action="store_true",
+                        help="CPU seconds of notebook 04's expensive calls in full mode, and digests of their results")
+    parser.add_argument("--seeds", type=int, default=10, help="--notebook: Monte Carlo seeds (notebook: 10)")
+    parser.add_argument("--sensitivity-seeds", type=int, default=3,
+                        help="--notebook: seeds per simulated alternative (notebook: 3)")
     parser.add_argument("--profile", type=int, default=0, metavar="TOP",
                         help="also cProfile one seed as the notebook runs it and print the TOP functions")
     args = parser.parse_args()
@@ -146,6 +189,8 @@ def main():
         return seed_timings(cfg, args)
     if args.notebook_parts:
         return notebook_parts(cfg)
+    if args.notebook:
+        return notebook_calls(args)
 
     terrain, (X, y) = seed_zero_data(cfg)
     print(f"\nANFIS training throughput on the seed-0 compensator data ({X.shape[0]} samples, "
@@ -218,6 +263,93 @@ def notebook_parts(cfg):
              lambda: studies.integration_check(cfg, seed.runs["baseline"], seed.terrain, horizon=10.0))):
         cpu, wall, _ = cpu_and_wall(function)
         print(f"  {label}: {cpu:.1f} s CPU, {wall:.1f} s wall ({load()})")
+
+
+def _digest(value):
+    """SHA-256 (first 16 hex digits) of a result, through its JSON (floats as repr: bit for bit)."""
+    import hashlib
+    import json
+
+    def plain(v):
+        if isinstance(v, dict):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, np.ndarray):
+            return [plain(x) for x in v.tolist()]
+        if isinstance(v, (float, np.floating)):
+            return repr(float(v))
+        if isinstance(v, (int, np.integer, bool, str)) or v is None:
+            return v
+        if hasattr(v, "__dict__"):
+            return plain(vars(v))
+        return repr(v)
+
+    return hashlib.sha256(json.dumps(plain(value), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _seed_results(mc):
+    """Everything of every seed except the wall-clock timings."""
+    out = []
+    for s in mc.seeds:
+        training = {m: {k: v for k, v in d.items() if "wall" not in k} for m, d in s.training.items()}
+        out.append([s.statistics, s.convergence, training, s.passivity, s.manoeuvre_error, s.settling, s.learning,
+                    s.target_quality, s.held_out_r2, s.coverage])
+    return out
+
+
+def notebook_calls(args):
+    """Notebook 04's expensive calls in full mode on one process: CPU seconds and result digests."""
+    import teleop_sanfis
+    from teleop_sanfis import channel, compensators, sensitivity, studies
+
+    methods = ("baseline", "observer", "perfect", "ANFIS", "SANFIS", "layer1_printed", "layer1_slave", "trapezoid",
+               "simpson38")
+    epochs = 30
+    cfg = TeleopConfig(epochs=epochs)
+    where = "this checkout" if os.path.samefile(os.path.dirname(teleop_sanfis.__file__),
+                                                os.path.join(os.path.dirname(__file__), "..", "teleop_sanfis")) \
+        else "another copy (PYTHONPATH)"
+    print(f"teleop_sanfis from {where}; notebook 04 in full mode, {args.seeds} seeds, "
+          f"{args.sensitivity_seeds} sensitivity seeds, on one process")
+    rows = []
+
+    def timed(label, function):
+        cpu, wall, value = cpu_and_wall(function)
+        rows.append((label, cpu, wall, os.getloadavg()[0]))
+        print(f"  {label}: {cpu:.1f} s CPU, {wall:.1f} s wall ({load()})", flush=True)
+        return value
+
+    if hasattr(dynamics.TeleopPlant, "advance_python"):       # a package with the compiled kernel
+        def first_call():
+            plant = dynamics.TeleopPlant(cfg, dynamics.nominal_terrain(cfg), dynamics.WaypointCommand(cfg.test_waypoints))
+            plant.step(0.0, plant.initial_state(), np.zeros(dynamics.N_INPUTS))
+            plant.signals_along(np.zeros(1), plant.initial_state()[None], np.zeros((1, dynamics.N_INPUTS)))
+        timed("compiled kernel: first call (compile, or load numba's cache)", first_call)
+    mc = timed("monte_carlo (main Monte Carlo, 9 methods, manoeuvres, learning curves)",
+               lambda: montecarlo.monte_carlo(cfg, args.seeds, methods, epochs=epochs, manoeuvres=True,
+                                              learning=True, n_jobs=1))
+    seed0 = mc.seeds[0]
+    selection = timed("compensators.input_selection (seed 0)",
+                      lambda: compensators.input_selection(seed0, cfg, k=len(cfg.compensator_inputs)))
+    periods = timed("studies.passivity_vs_period (4 periods)",
+                    lambda: studies.passivity_vs_period(cfg, (0.02, 0.01, 0.005, 0.0025)))
+    chan = timed("channel.channel_study", lambda: channel.study_rows(channel.channel_study(cfg, channel.study_rng(cfg)), cfg))
+    sens = timed("sensitivity.sensitivity_rows (section 4.8b)",
+                 lambda: sensitivity.sensitivity_rows(cfg, args.sensitivity_seeds, base=mc, quick=False, epochs=epochs,
+                                                      n_jobs=1))
+    rules = timed("studies.accumulator_rule_study (4 rules)", lambda: studies.accumulator_rule_study(cfg))
+    check = timed("studies.integration_check (10 s replayed with Radau)",
+                  lambda: studies.integration_check(cfg, seed0.runs["SANFIS"], seed0.terrain, horizon=10.0))
+    total = sum(r[1] for r in rows)
+    print(f"  total: {total:.1f} s CPU")
+    print("digests of the results (equal digests: the same results, bit for bit):")
+    for label, value in (("Monte Carlo seeds", _seed_results(mc)),
+                         ("seed 0 runs", {m: (r.states, r.dhat, r.e_s_controller) for m, r in seed0.runs.items()}),
+                         ("input selection", selection), ("passivity vs period", periods), ("channel study", chan),
+                         ("sensitivity rows", sens), ("accumulator rules", rules),
+                         ("integration check", {k: v for k, v in check.items() if not k.endswith("_seconds")})):
+        print(f"  {label}: {_digest(value)}")
 
 
 if __name__ == "__main__":

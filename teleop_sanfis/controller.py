@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import dynamics, passivity, quadrature
+from . import dynamics, kernel, passivity, quadrature
 from .anfis import ANFIS
 from .compensators import (SLAVE_INPUTS, DisturbanceObserver, ObserverCompensator, PerfectCompensator,
                           input_index)
@@ -452,11 +452,16 @@ def _closed_loop(cfg, plant, controller, noise, n):
     The controller of :meth:`TeleopController.control` (the accumulator (9) of
     :class:`~teleop_sanfis.quadrature.RunningIntegral`, the load observer of
     :class:`~teleop_sanfis.compensators.DisturbanceObserver`, (6), (11), (17)) is written out
-    per wheel with the same floating-point operations in the same order, and the plant is
-    advanced by :meth:`~teleop_sanfis.dynamics.TeleopPlant.advance` on lists, so that no
-    small numpy array is made per period except the compensator's input rows; the results
+    per wheel with the same floating-point operations in the same order on floats, and the
+    plant is advanced by the compiled :func:`teleop_sanfis.kernel.advance_period`; the results
     are bit-identical to the reference loop (``tests/teleop_sanfis/test_fast_loop.py``).
     A fuzzy compensator is evaluated by :meth:`FuzzyCompensator._lean`.
+
+    For no compensator, the load observer, the true load and a fuzzy network (up to
+    :data:`teleop_sanfis.kernel.MAX_RULES` rules) with a rule of
+    :data:`teleop_sanfis.kernel.LOOP_RULES`, the whole loop runs compiled
+    (:func:`teleop_sanfis.kernel.closed_loop`, the same arithmetic again, bit-identical); the
+    Python loop below is kept for any other compensator (a callable).
     """
     c = cfg
     h = c.control_period
@@ -474,16 +479,36 @@ def _closed_loop(cfg, plant, controller, noise, n):
     kind = ("none" if signal is None else "fuzzy" if type(compensator) is FuzzyCompensator
             else "observer" if type(compensator) is ObserverCompensator
             else "perfect" if type(compensator) is PerfectCompensator else "callable")
+    ground_noise = np.zeros((n, 2)) if noise.ground_speed is None else noise.ground_speed
+    if (kind in kernel.LOOP_KINDS and controller.accumulator_rule in kernel.LOOP_RULES
+            and (kind != "fuzzy" or compensator.model.n_rules <= kernel.MAX_RULES)):
+        fuzzy = None
+        if kind == "fuzzy":
+            m = compensator.model
+            fuzzy = (list(range(3)) if compensator._columns is None else compensator._columns, m.mf_centers_,
+                     m.mf_widths_, m.mf_slopes_[None], m.consequent_coefficients_.T, m.rule_mf_indices)
+        constants = (h, gamma, r, b, limit, k_s, k_e, k_f, bar_m, b_w, iw_gamma, o_friction, o_inertia, o_h, o_alpha)
+        states, inputs, slave_features, diverged = kernel.closed_loop(
+            plant.arrays, kind, controller.accumulator_rule, constants,
+            (noise.encoder_speed, noise.device_velocity, noise.human_force, ground_noise), n, fuzzy)
+        if diverged >= 0:
+            raise FloatingPointError(f"simulation diverged at t = {diverged * h + h:g} s")
+        rec = {"big_theta_s_measured": slave_features[:, :, 4].copy(),
+               "e_s_controller": slave_features[:, :, 5].copy(),
+               "omega_measured": slave_features[:, :, 3].copy()}
+        return states, inputs, rec, slave_features[:, :, :3].copy(), slave_features
     if kind == "fuzzy":
         lean = compensator._lean()
         columns = compensator._columns
     enc = noise.encoder_speed[:n].tolist()
     dev = noise.device_velocity[:n].tolist()
     human = noise.human_force[:n].tolist()
-    ground_noise = [[0.0, 0.0]] * n if noise.ground_speed is None else noise.ground_speed[:n].tolist()
-    advance = plant.advance
+    ground_noise = ground_noise[:n].tolist()
+    arrays = plant.arrays
+    advance = kernel.advance_period
     isfinite = math.isfinite
-    x = plant.initial_state().tolist()
+    x_array = plant.initial_state()
+    x = x_array.tolist()
     states, inputs, slave_rows = [], [], []
     est_r = est_l = 0.0
     prev = None
@@ -540,8 +565,9 @@ def _closed_loop(cfg, plant, controller, noise, n):
         u = [tbm_r - k_f * bt_r, tbm_l - k_f * bt_l, torque_r, torque_l, tbm_r, tbm_l, tbs_r, tbs_l,
              dh_r, dh_l, human[k][0], human[k][1]]
         inputs.append(u)
-        x = advance(t, x, u)
-        if not all(isfinite(v) for v in x):
+        x_array = advance(arrays, t, x_array, np.array(u))
+        x = x_array.tolist()
+        if not isfinite(sum(x)) and not all(isfinite(v) for v in x):     # the sum: one test per period
             raise FloatingPointError(f"simulation diverged at t = {t + h:g} s")
     states.append(x)
     states = np.array(states)

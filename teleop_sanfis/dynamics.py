@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import kernel
 from .config import PATCH_SIDES, TeleopConfig
 
 __all__ = [
@@ -423,7 +424,9 @@ class TeleopPlant:
     ``rhs(t, x, u)`` is written with scalar arithmetic (no numpy in the inner loop), which
     is several times faster than vectorized code for 24 states; its constants, the terrain's
     patches and the soil differences are bound once in a closure (``_build_derivative``), and
-    :meth:`step` shares the operator's intent between RK4 stages of one time.
+    :meth:`advance_python` shares the operator's intent between RK4 stages of one time. The
+    simulations advance the plant with the compiled copy of both (:mod:`teleop_sanfis.kernel`,
+    ``arrays``), the same bit for bit.
     """
 
     def __init__(self, cfg: TeleopConfig, terrain: Terrain, command: WaypointCommand):
@@ -443,6 +446,7 @@ class TeleopPlant:
             cfg.wheel_friction, 1.0 / cfg.robot_mass, 1.0 / cfg.robot_yaw_inertia, cfg.yaw_damping,
             cfg.gamma, cfg.gamma_master_cross))
         self._derivative = self._build_derivative()
+        self.arrays = kernel.plant_arrays(self)     # the compiled kernels' view of the plant
 
     def initial_state(self):
         """All zeros: device centred, robot at rest at the origin heading along X."""
@@ -451,7 +455,7 @@ class TeleopPlant:
     # ------------------------------------------------------------------ right-hand side
     def rhs(self, t, x, u):
         """Time derivative of the state ``x`` under the held inputs ``u`` (:func:`pack_inputs`)."""
-        return np.array(self._rhs(t, x, u))
+        return kernel.rhs(self.arrays, t, x, u)     # compiled, the same bit for bit as _rhs
 
     def _rhs(self, t, x, u):
         qh_r, qh_l, dqh_r, dqh_l, _, _ = self.command.evaluate(t)
@@ -559,7 +563,13 @@ class TeleopPlant:
         Returns
         -------
         list of float
-            The state at ``t + h`` after ``substeps`` RK4 steps.
+            The state at ``t + h`` after ``substeps`` RK4 steps (the compiled
+            :func:`teleop_sanfis.kernel.advance_period`, bit-identical to :meth:`advance_python`).
+        """
+        return kernel.advance_period(self.arrays, t, np.array(y, dtype=float), np.array(u, dtype=float)).tolist()
+
+    def advance_python(self, t, y, u):
+        """:meth:`advance` in pure Python: the reference the compiled kernel is tested against.
 
         Notes
         -----
@@ -593,7 +603,8 @@ class TeleopPlant:
     def step_reference(self, t, x, u, rtol=1e-9, atol=1e-11):
         """Advance one control period with :func:`scipy.integrate.solve_ivp` (Radau)."""
         h = self.cfg.control_period
-        sol = solve_ivp(lambda s, y: self._rhs(s, y, u), (t, t + h), np.asarray(x, dtype=float),
+        u = np.asarray(u, dtype=float)
+        sol = solve_ivp(lambda s, y: kernel.rhs(self.arrays, s, y, u), (t, t + h), np.asarray(x, dtype=float),
                         method="Radau", rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed at t = {t:g}: {sol.message}")
@@ -627,11 +638,8 @@ class TeleopPlant:
         if states.shape[0] != n or inputs.shape != (n, N_INPUTS) or states.shape[1] < N_STATES:
             raise ValueError(f"need t (n,), states (n, {N_STATES}) and inputs (n, {N_INPUTS}); got "
                              f"{t.shape}, {states.shape}, {inputs.shape}")
-        intent = [self.command.evaluate(s) for s in t.tolist()]
-        derivative = self._derivative
-        derivatives = np.array([derivative(a[0], a[1], a[2], a[3], x, u)
-                                for a, x, u in zip(intent, states[:, :N_STATES].tolist(), inputs.tolist())])
-        intent = np.array(intent).reshape(n, 6)
+        intent = np.array([self.command.evaluate(s) for s in t.tolist()]).reshape(n, 6)
+        derivatives = kernel.derivatives_along(self.arrays, intent[:, :4], states[:, :N_STATES], inputs)
         distance = states[:, _I["distance"]]
         loose = np.array([self.terrain.loose_fraction(d) for d in distance.tolist()]).reshape(n, 2)
         # Terrain.soil, elementwise: firm + lambda (loose - firm) per parameter, (n, 2, 3)

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import dynamics
+from . import dynamics, kernel
 from .config import TeleopConfig
 from .compensators import ObserverCompensator, PerfectCompensator, r_squared
 from .controller import METHODS, FuzzyCompensator, TeleopController, TeleopRun, draw_noise, simulate
@@ -311,6 +311,7 @@ def monte_carlo(cfg: TeleopConfig, n_seeds: int, methods=("baseline", "ANFIS", "
     else:
         import joblib
 
+        kernel.warm_up()          # compiled (or loaded) once here: the workers then load numba's cache
         seeds = joblib.Parallel(n_jobs=int(n_jobs), backend="loky")(
             joblib.delayed(run_seed)(cfg, k, methods, keep_runs=(k == 0), **kwargs) for k in range(int(n_seeds)))
         for result in seeds:

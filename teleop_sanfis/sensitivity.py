@@ -30,6 +30,7 @@ import dataclasses
 
 import numpy as np
 
+from . import kernel
 from .compensators import MASTER_INPUTS
 from .config import TeleopConfig
 from .montecarlo import MonteCarloResult, monte_carlo
@@ -154,6 +155,7 @@ def sensitivity_rows(cfg: TeleopConfig, n_seeds: int, *, base: MonteCarloResult 
     else:
         import joblib
 
+        kernel.warm_up()          # compiled (or loaded) once here: the workers then load numba's cache
         results = joblib.Parallel(n_jobs=int(n_jobs), backend="loky")(
             joblib.delayed(sensitivity_task)(**a) for a in args)
     by_task = dict(zip((id(t) for t in simulated), results))

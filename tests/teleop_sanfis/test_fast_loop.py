@@ -5,7 +5,9 @@ The reference is the loop one control period at a time through
 the classic RK4 on arrays (``_reference_step``) of the plant's right-hand side written out
 below from the model equations, as it stood before the plant's derivative became a closure
 (``_reference_rhs``). The fast path must give the same run, bit for bit, for every compensator
-kind and accumulator rule, on a terrain whose patches the short run crosses.
+kind and accumulator rule, on a terrain whose patches the short run crosses. For every kind but
+a plain callable that path is the compiled loop of ``teleop_sanfis.kernel`` (numba); the tests
+at the end compare the compiled kernels with the Python code they transcribe, bit for bit.
 """
 
 import math
@@ -214,3 +216,92 @@ def test_signals_along_matches_per_sample_evaluation(setting):
         soil = np.array(plant.terrain.soil(states[k, 13]))
         traction = dynamics.traction_force(out["slip"][k], soil[:, 0], soil[:, 1], cfg.wheel_normal_load)
         np.testing.assert_array_equal(out["traction"][k], traction)
+
+
+# ----------------------------------------------------------------------------- the compiled kernels
+
+def test_compiled_advance_matches_the_python_advance(setting):
+    from teleop_sanfis import kernel
+
+    cfg, terrain, command, *_ = setting
+    plant = dynamics.TeleopPlant(cfg, terrain, command)
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        x = rng.normal(size=dynamics.N_STATES)
+        x[13] = rng.uniform(-0.5, 6.0)      # distance travelled: on, off and at the edges of the patches
+        u = rng.normal(size=dynamics.N_INPUTS)
+        t = rng.uniform(-1.0, 50.0)          # before, during and after the command's waypoints
+        fast = kernel.advance_period(plant.arrays, t, x, u)
+        assert fast.tolist() == plant.advance_python(t, x.tolist(), u.tolist())
+        assert plant.advance(t, x.tolist(), u.tolist()) == fast.tolist()
+
+
+def test_compiled_derivatives_match_the_closure(setting):
+    from teleop_sanfis import kernel
+
+    cfg, terrain, command, *_ = setting
+    plant = dynamics.TeleopPlant(cfg, terrain, command)
+    rng = np.random.default_rng(13)
+    intent = rng.normal(size=(300, 4))
+    states = rng.normal(size=(300, dynamics.N_STATES))
+    states[:, 13] = rng.uniform(-0.5, 6.0, 300)
+    inputs = rng.normal(size=(300, dynamics.N_INPUTS))
+    expected = [plant._derivative(*a, x, u) for a, x, u in zip(intent.tolist(), states.tolist(), inputs.tolist())]
+    np.testing.assert_array_equal(kernel.derivatives_along(plant.arrays, intent, states, inputs), np.array(expected))
+    for t, x, u in zip(rng.uniform(-1.0, 50.0, 300), states, inputs):     # the compiled rhs, intent included
+        assert kernel.rhs(plant.arrays, t, x, u).tolist() == list(plant._rhs(t, x, u))
+
+
+def test_compiled_pairwise_sum_follows_numpy_order():
+    from teleop_sanfis import kernel
+
+    rng = np.random.default_rng(14)
+    for n in range(1, kernel.MAX_RULES + 1):
+        values = rng.uniform(size=n) * 10.0 ** rng.uniform(-3, 3, size=n)
+        assert kernel._numpy_sum(values, n) == np.sum(values), n
+
+
+@pytest.mark.parametrize(("kind", "rule"), [("none", "simpson38"), ("fuzzy (slave inputs)", "simpson13"),
+                                            ("fuzzy (master inputs)", "trapezoid"), ("observer", "rectangle"),
+                                            ("perfect", "simpson13")])
+def test_compiled_loop_is_used_and_equals_the_python_loop(setting, monkeypatch, kind, rule):
+    from teleop_sanfis import kernel
+
+    cfg, terrain, command, noise, fuzzy, master = setting
+    compensator = _compensators(cfg, fuzzy, master)[kind]
+    n = int(round(HORIZON / cfg.control_period))
+    plant = dynamics.TeleopPlant(cfg, terrain, command)
+    calls = []
+    compiled_loop = kernel.closed_loop
+    monkeypatch.setattr(kernel, "closed_loop", lambda *a, **k: calls.append(a[1]) or compiled_loop(*a, **k))
+    compiled = controller._closed_loop(cfg, plant, controller.TeleopController(cfg, rule, compensator), noise, n)
+    assert calls == [kind.split(" ")[0]]
+    monkeypatch.setattr(kernel, "LOOP_KINDS", {})          # the Python loop
+    python = controller._closed_loop(cfg, plant, controller.TeleopController(cfg, rule, compensator), noise, n)
+    assert len(calls) == 1
+    for a, b in zip(compiled[:2] + compiled[3:], python[:2] + python[3:]):
+        np.testing.assert_array_equal(a, b)
+    for key in python[2]:
+        np.testing.assert_array_equal(compiled[2][key], python[2][key])
+
+
+@pytest.mark.parametrize("python_loop", [False, True])
+def test_compiled_loop_refuses_bad_samples_and_reports_divergence_like_the_python_loop(setting, monkeypatch,
+                                                                                       python_loop):
+    from teleop_sanfis import kernel
+
+    cfg, terrain, command, noise, *_ = setting
+    if python_loop:
+        monkeypatch.setattr(kernel, "LOOP_KINDS", {})
+    plant = dynamics.TeleopPlant(cfg, terrain, command)
+    bad = np.array(noise.encoder_speed)
+    bad[5, 1] = np.inf
+    broken = controller.SensorNoise(bad, noise.device_velocity, noise.human_force, noise.ground_speed)
+    with pytest.raises(ValueError, match="sample must be finite"):
+        controller._closed_loop(cfg, plant, controller.TeleopController(cfg), broken, 20)
+    huge = np.array(noise.human_force)
+    huge[3] = 1e307
+    blown = controller.SensorNoise(noise.encoder_speed, noise.device_velocity, huge, noise.ground_speed)
+    with pytest.raises(FloatingPointError, match=r"diverged at t = 0\.0[0-9]+ s"):
+        with np.errstate(over="ignore", invalid="ignore"):
+            controller._closed_loop(cfg, plant, controller.TeleopController(cfg), blown, 20)
