@@ -4,8 +4,9 @@
 design (46)-(56) and the check of (43)), :mod:`~nlos_repro.lmi.verify` (eigenvalue checks of
 the assembled blocks of (22), PBH diagnostics, error classes), :mod:`~nlos_repro.lmi.checks`
 (input validation), :mod:`~nlos_repro.lmi.solvers` (measured solver order with fallback),
-:mod:`~nlos_repro.lmi.problems` (the blocks of (49) and (53)-(55), written once for the solver and
-the certificates), :mod:`~nlos_repro.lmi.certificates` (infeasibility certificates).
+:mod:`~nlos_repro.lmi.problems` (the blocks of (22), (49), (53)-(55), Step 2's exact method and
+(43), each written once for the solvers, the checks and the certificates),
+:mod:`~nlos_repro.lmi.certificates` (infeasibility certificates).
 Every check returns a :class:`repro_core.linsys.VerificationReport`.
 """
 

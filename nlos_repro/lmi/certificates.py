@@ -60,7 +60,8 @@ import scipy.sparse as sps
 
 from repro_core.linsys import VerificationReport, block_report, symmetrize
 
-from .problems import NUMPY, as_controller_combinations, as_observer_combinations, step1_blocks, step2_paper_blocks
+from .problems import (CVXPY, NUMPY, as_controller_combinations, as_observer_combinations, step1_blocks,
+                       step2_paper_blocks)
 from .solvers import solve_sdp
 from .verify import DEFAULT_RTOL
 
@@ -254,15 +255,6 @@ def verify_point(system: AffineLMI, x, *, rtol=DEFAULT_RTOL) -> VerificationRepo
         lam.append(ev[-1] + m)
         nrm.append(np.abs(ev).max())
     return block_report(lam, nrm, list(system.labels), 1.0, rtol, "the LMI system")
-
-
-def _cvx_blocks(system: AffineLMI, x):
-    out = []
-    for F0, F in zip(system.F0, system.F):
-        s = F0.shape[0]
-        M = F0 + cp.reshape(F @ x, (s, s), order="C")
-        out.append(0.5 * (M + M.T))  # a cvxpy expression: symmetrize() takes arrays
-    return out
 
 
 @dataclass(frozen=True)
@@ -616,19 +608,19 @@ def step2_paper_system(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, n_obs_gains=None, 
     AffineLMI
     """
     P1 = np.asarray(P1, float)
-    no, nz = obs[0]["A"].shape[0], obs[0]["C"].shape[0]
-    nv = obs[0]["H"].shape[1]
+    ctrl, obs = as_controller_combinations(ctrl), as_observer_combinations(obs)
+    no, nz = obs[0].A.shape[0], obs[0].C.shape[0]
+    nv = obs[0].H.shape[1]
     nrs, nr = np.shape(A_r)[0], np.shape(B_r)[1]
     A_r, B_r = np.asarray(A_r, float), np.asarray(B_r, float)
     R = np.asarray(R, float)
-    G = 1 + max(o["g"] for o in obs) if n_obs_gains is None else int(n_obs_gains)
+    G = 1 + max(o.g for o in obs) if n_obs_gains is None else int(n_obs_gains)
     specs = [("P2", (nrs, nrs), True), ("P3", (no, no), True)]
     specs += [(f"M{g}", (no, nz), False) for g in range(G)]
     specs += [(f"R{g}", (no, no), True) for g in range(G)]
     specs += [(f"S{g}", (nv, nv), True) for g in range(G)]
     specs += [("rho", (1, 1), False)]
     layout = VariableLayout(specs)
-    ctrl, obs = as_controller_combinations(ctrl), as_observer_combinations(obs)
 
     def fun(v):
         P2, P3, rho = v["P2"], v["P3"], v["rho"]
@@ -717,7 +709,7 @@ def step2_pbh_certificate(system: AffineLMI, ctrl, obs):
     ----------
     system : AffineLMI
         From :func:`step2_paper_system` with the same ``ctrl``, ``obs``.
-    ctrl, obs : sequences of dict
+    ctrl, obs : sequences of ControllerCombination, ObserverCombination (or dicts with their keys)
 
     Returns
     -------
@@ -726,9 +718,10 @@ def step2_pbh_certificate(system: AffineLMI, ctrl, obs):
         observer combination and controller combination used; ``(None, info)`` if no real
         mode with |z| >= 1/sqrt(2) exists.
     """
+    ctrl, obs = as_controller_combinations(ctrl), as_observer_combinations(obs)
     best = None
     for k, o in enumerate(obs):
-        A, C = np.asarray(o["A"], float), np.asarray(o["C"], float)
+        A, C = o.A, o.C
         no = A.shape[0]
         scale = max(1.0, float(np.linalg.norm(np.vstack([A, C]), 2)))
         for z in np.linalg.eigvals(A):
@@ -743,18 +736,31 @@ def step2_pbh_certificate(system: AffineLMI, ctrl, obs):
     if best is None:
         return None, {"z": None, "pbh_residual_rel": None}
     res, k, z, u = best
-    g = obs[k]["g"]
+    g = obs[k].g
     lab = list(system.labels)
     i53 = lab.index(f"(53) obs {k}")
-    j = next(i for i, c in enumerate(ctrl) if c.get("g") in (None, g))
+    j = next(i for i, c in enumerate(ctrl) if c.g in (None, g))
     i55 = lab.index(f"(55) ctrl {j} group {g}")
     t = abs(z) + np.sqrt(z * z - 0.5)
     t = t if z > 0 else -t
-    n1 = np.asarray(ctrl[j]["A11"]).shape[0]
-    nv = np.asarray(obs[k]["H"]).shape[1]
+    n1 = ctrl[j].A11.shape[0]
+    nv = obs[k].H.shape[1]
     a = np.concatenate([u, t * u])
     e = np.concatenate([np.zeros(n1), u, np.zeros(nv)])
     Z = [None] * len(system.F0)
     Z[i53] = 2 * np.outer(a, a)
     Z[i55] = np.outer(e, e)
     return Z, {"z": z, "pbh_residual_rel": res, "obs": k, "ctrl": j, "group": g}
+
+
+# ----------------------------------------------------------------------------- private
+
+
+def _cvx_blocks(system: AffineLMI, x):
+    """``F_k(x)`` as cvxpy expressions of the vector unknown x (symmetrized exactly)."""
+    out = []
+    for F0, F in zip(system.F0, system.F):
+        s = F0.shape[0]
+        M = F0 + cp.reshape(F @ x, (s, s), order="C")
+        out.append(CVXPY.sym(M))
+    return out

@@ -14,8 +14,10 @@ Luenberger filter (15) on the augmented T-S system (11),
     \\end{bmatrix} \\preceq 0, \\qquad \\bar L_i = P^{-1} \\bar Y_i .
 
 rho enters linearly, so (23) is one SDP (no bisection on rho as in Remark 2).
-Every solution is re-checked by :func:`nlos_repro.lmi.verify.verify_theorem1`
-from P and the gains L_i alone.
+The block is written once, :func:`nlos_repro.lmi.problems.theorem1_block`; the SDP uses it
+with cvxpy unknowns, and every solution is re-checked by
+:func:`nlos_repro.lmi.verify.verify_theorem1`, which evaluates the same block with numpy
+from P and the gains L_i alone (``Y_i = P L_i``).
 
 Nothing here depends on the robot model: the matrices come from the caller.
 """
@@ -32,6 +34,7 @@ import numpy as np
 from repro_core.linsys import VerificationReport, group_identical, symmetrize
 
 from .checks import check_pairs, check_tol, validate_system
+from .problems import CVXPY, theorem1_block
 from .solvers import SolverAttempt, solve_sdp
 from .verify import (
     DEFAULT_RTOL,
@@ -319,6 +322,10 @@ def design_theorem1(
     N = 2 * n + nv + nz
     neg = -lmi_margin * np.eye(N)
     cons = [P >> p_margin * np.eye(n)]
+
+    def phi(Y, C):  # the block (22) of gain Y and output C, in the unknowns
+        return theorem1_block(A, H, C, Qm, P, Y, rho, alg=CVXPY)
+
     U = len(units_c)
     if pairs == "all":
         seen = set()
@@ -328,14 +335,14 @@ def design_theorem1(
                 if level != "none" and key in seen:
                     continue
                 seen.add(key)
-                cons.append(_phi(A, H, Qm, P, Yv[unit_gain[u]], Cs[units_c[v]], rho) << neg)
+                cons.append(phi(Yv[unit_gain[u]], Cs[units_c[v]]) << neg)
     else:
         for u in range(U):
-            cons.append(_phi(A, H, Qm, P, Yv[unit_gain[u]], Cs[units_c[u]], rho) << neg)
+            cons.append(phi(Yv[unit_gain[u]], Cs[units_c[u]]) << neg)
             for v in range(u + 1, U):
                 cons.append(
-                    _phi(A, H, Qm, P, Yv[unit_gain[u]], Cs[units_c[v]], rho)
-                    + _phi(A, H, Qm, P, Yv[unit_gain[v]], Cs[units_c[u]], rho)
+                    phi(Yv[unit_gain[u]], Cs[units_c[v]])
+                    + phi(Yv[unit_gain[v]], Cs[units_c[u]])
                     << neg
                 )
     problem = cp.Problem(cp.Minimize(rho), cons)
@@ -377,20 +384,6 @@ def design_theorem1(
 
 
 # ----------------------------------------------------------------------------- private
-
-
-def _phi(A, H, Q, P, Y, C, rho):
-    """cvxpy block (22), symmetric by construction (upper blocks are transposes)."""
-    n, nv, nz = A.shape[0], H.shape[1], C.shape[0]
-    X = P @ A - Y @ C
-    PH = P @ H
-    z = np.zeros
-    return cp.bmat([
-        [Q - P, z((n, nv)), z((n, nz)), X.T],
-        [z((nv, n)), -rho * np.eye(nv), z((nv, nz)), PH.T],
-        [z((nz, n)), z((nz, nv)), -rho * np.eye(nz), -Y.T],
-        [X, PH, -Y, -P],
-    ])
 
 
 def _ro(a: np.ndarray) -> np.ndarray:

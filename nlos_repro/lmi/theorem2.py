@@ -18,8 +18,9 @@ form x_1 = X_bar, A11 = A_i + B_i K_j, A12 = A13 = -B_i K_j, A_o = A_i - L_i C_j
 H3 = H_bar - L_i N_bar and (F1, F2, F3) = K_j [I, -I, -I] (see :func:`paper_closed_loop`).
 The weight is ``Q_bar`` of (38).
 
-Inequality (43), the guarantee itself, is assembled by :func:`theorem2_block` with
-``P_bar = diag(P1, P2, P3)`` (44) and checked by :func:`verify_theorem2`.
+Inequality (43), the guarantee itself, is assembled by :func:`theorem2_block` (written in
+:mod:`nlos_repro.lmi.problems`) with ``P_bar = diag(P1, P2, P3)`` (44) and checked by
+:func:`verify_theorem2`.
 
 Two-step design (46)-(56)
 -------------------------
@@ -35,8 +36,11 @@ Two-step design (46)-(56)
 
   rho enters linearly, so each step is one SDP (no bisection as in the paper's text).
 
-The blocks of (49) and (53)-(55) are written once, in :mod:`nlos_repro.lmi.problems`, and used
-here with cvxpy unknowns and by :mod:`nlos_repro.lmi.certificates` with numpy ones.
+The blocks of (49), (53)-(55) and of the exact method are written once, in
+:mod:`nlos_repro.lmi.problems` (:func:`~nlos_repro.lmi.problems.step1_blocks`,
+:func:`~nlos_repro.lmi.problems.step2_paper_blocks`,
+:func:`~nlos_repro.lmi.problems.step2_exact_blocks`), and used here with cvxpy unknowns and by
+:mod:`nlos_repro.lmi.certificates` with numpy ones.
 
 Solutions are never trusted because of a solver status: every accepted point is
 re-assembled with numpy and its blocks' eigenvalues are checked with the relative
@@ -57,7 +61,7 @@ import scipy.linalg
 from repro_core.linsys import VerificationReport, block_report, symmetrize
 
 from .problems import (CVXPY, as_controller_combinations, as_observer_combinations, step1_blocks,
-                       step2_controller_terms, step2_paper_blocks)
+                       step2_controller_terms, step2_exact_blocks, step2_paper_blocks, theorem2_block)
 from .solvers import solve_sdp
 from .verify import DEFAULT_RTOL, LMIInfeasibleError, LMIVerificationError
 
@@ -176,8 +180,7 @@ class ClosedLoop:
 def step1_block(A, B, K, P1, Q1, R, lam=1.0) -> np.ndarray:
     """Left-hand side of (46): ``(A+BK)^T P1 (A+BK) - lam P1 + Q1 + K^T R K`` (symmetrized)."""
     Acl = A + B @ K
-    M = Acl.T @ P1 @ Acl - lam * P1 + Q1 + K.T @ R @ K
-    return 0.5 * (M + M.T)
+    return symmetrize(Acl.T @ P1 @ Acl - lam * P1 + Q1 + K.T @ R @ K)
 
 
 def verify_step1(A_list, B_list, K_list, P1, Q1, R, pairs, *, lam=1.0, rtol=DEFAULT_RTOL) -> VerificationReport:
@@ -386,20 +389,6 @@ def paper_Q_bar(Q1, Q2) -> np.ndarray:
                      [np.zeros((n2, n1)), np.zeros((n2, n1)), Q2]])
 
 
-def theorem2_block(A_cl, H_cl, P_bar, Q_bar, F, R, rho) -> np.ndarray:
-    """Left-hand side of (43) for one rule combination (symmetrized).
-
-    ``[[A^T P A - P + Q + F^T R F, A^T P H], [H^T P A, H^T P H - rho I]]``.
-    For any xi, w: ``[xi; w]^T block [xi; w] = V(A xi + H w) - V(xi) + xi^T Q xi
-    + u^T R u - rho w^T w`` with V(x) = x^T P x and u = F xi.
-    """
-    PA = P_bar @ A_cl
-    PH = P_bar @ H_cl
-    top = A_cl.T @ PA - P_bar + Q_bar + F.T @ R @ F
-    M = np.block([[top, A_cl.T @ PH], [H_cl.T @ PA, H_cl.T @ PH - rho * np.eye(H_cl.shape[1])]])
-    return 0.5 * (M + M.T)
-
-
 def verify_theorem2(loops: Sequence[ClosedLoop], P_blocks, Q_bar, R, rho, *, rtol=DEFAULT_RTOL,
                     chunk=256) -> VerificationReport:
     """Check (43) with ``P_bar = diag(P_blocks)`` for every closed-loop combination.
@@ -456,12 +445,12 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
 
     Parameters
     ----------
-    ctrl : sequence of dict
-        One per distinct controller-side combination, keys ``A11`` (n1, n1), ``A13``
-        (n1, no), ``H1`` (n1, nv), ``F1`` (m, n1), ``F3`` (m, no) and ``g`` (observer gain
-        group whose disturbance/coupling it goes with, or None for "every group").
-    obs : sequence of dict
-        One per distinct observer combination, keys ``A`` (no, no), ``C`` (nz, no), ``H``
+    ctrl : sequence of ControllerCombination (or dicts with its keys)
+        One per distinct controller-side combination: ``A11`` (n1, n1), ``A13`` (n1, no),
+        ``H1`` (n1, nv), ``F1`` (m, n1), ``F3`` (m, no) and ``g`` (observer gain group whose
+        disturbance/coupling it goes with, or None for "every group").
+    obs : sequence of ObserverCombination (or dicts with its keys)
+        One per distinct observer combination: ``A`` (no, no), ``C`` (nz, no), ``H``
         (no, nv), ``N`` (nz, nv) and ``g`` (gain group index).
     P1 : (n1, n1) array
         From step 1.
@@ -474,7 +463,7 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
         "paper": (53)-(55) with slacks R_g >= (A - L_g C)^T P3 (A - L_g C) for every
         observer combination of group g and S_g >= (H - L_g N)^T P3 (H - L_g N);
         "exact": (43) in Schur form for every pair (ctrl combination, observer combination
-        with the same group).
+        with the same group), :func:`~nlos_repro.lmi.problems.step2_exact_blocks`.
     n_obs_gains : int, optional
         Number of observer gain groups (default 1 + max g).
     p3_floor : float
@@ -504,62 +493,32 @@ def design_step2(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, *, method="paper", n_obs_ga
         raise ValueError(f"method: must be 'paper' or 'exact', got {method!r}")
     if not ctrl or not obs:
         raise ValueError("ctrl, obs: need at least one combination each")
+    ctrl, obs = as_controller_combinations(ctrl), as_observer_combinations(obs)
     P1 = _sym(_mat(P1, "P1"), "P1")
     n1 = P1.shape[0]
-    no, nz = obs[0]["A"].shape[0], obs[0]["C"].shape[0]
-    nv = obs[0]["H"].shape[1]
+    no, nz = obs[0].A.shape[0], obs[0].C.shape[0]
+    nv = obs[0].H.shape[1]
     Q1 = _psd(Q1, "Q1", n1)
     Q2 = _psd(Q2, "Q2", no)
     m = R.shape[0]
     R = _pd(R, "R", m)
-    G = 1 + max(o["g"] for o in obs) if n_obs_gains is None else int(n_obs_gains)
+    G = 1 + max(o.g for o in obs) if n_obs_gains is None else int(n_obs_gains)
     t_build = time.perf_counter()
     P2 = cp.Variable(A_r.shape, symmetric=True, name="P2")
     P3 = cp.Variable((no, no), symmetric=True, name="P3")
     M = [cp.Variable((no, nz), name=f"M{g}") for g in range(G)]
     rho = cp.Variable(name="rho")
-    nr = B_r.shape[1]
     cons = [P3 >> p3_floor * np.eye(no), P2 >> p3_floor * np.eye(A_r.shape[0])]
-    # reference-model block (Pi_22, Pi_25, Pi_55), decoupled from the rest in Schur form
-    nrs = A_r.shape[0]
-    cons.append(_sblock([
-        [-P2, np.zeros((nrs, nr)), (P2 @ A_r).T],
-        [np.zeros((nr, nrs)), -rho * np.eye(nr), (P2 @ B_r).T],
-        [P2 @ A_r, P2 @ B_r, -P2],
-    ]) << 0)
-    n_lmis = 1
-    ctrl, obs = as_controller_combinations(ctrl), as_observer_combinations(obs)
     Rs, Ss = [], []
-    if method == "paper":
+    if method == "paper":   # reference block, (53), (54), (55)
         Rs = [cp.Variable((no, no), symmetric=True, name=f"Rbar{g}") for g in range(G)]
         Ss = [cp.Variable((nv, nv), symmetric=True, name=f"Sbar{g}") for g in range(G)]
         blocks = step2_paper_blocks(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, G, P2, P3, M, Rs, Ss, rho, alg=CVXPY,
-                                    sym=lambda B: 0.5 * (B + B.T))   # reference block, (53), (54), (55)
-        cons[2:] = [blk << 0 for _, blk in blocks]
-        n_lmis = len(blocks)
-    else:
-        for c in ctrl:
-            A11, A13, H1, F1, F3 = c["A11"], c["A13"], c["H1"], c["F1"], c["F3"]
-            F = np.hstack([F1, F3])
-            Qz = scipy.linalg.block_diag(Q1, Q2)
-            top = -scipy.linalg.block_diag(P1, np.zeros((no, no))) + Qz + F.T @ R @ F
-            for o in obs:
-                if c.get("g") is not None and o["g"] != c["g"]:
-                    continue
-                g = o["g"]
-                PA = cp.bmat([[P1 @ A11, P1 @ A13],
-                              [np.zeros((no, n1)), P3 @ o["A"] - M[g] @ o["C"]]])
-                PH = cp.vstack([P1 @ H1, P3 @ o["H"] - M[g] @ o["N"]])
-                Pz = cp.bmat([[P1, np.zeros((n1, no))], [np.zeros((no, n1)), P3]])
-                top_e = _const_sym(top) - cp.bmat([[np.zeros((n1, n1)), np.zeros((n1, no))],
-                                                   [np.zeros((no, n1)), P3]])
-                cons.append(_sblock([
-                    [top_e, np.zeros((n1 + no, nv)), PA.T],
-                    [np.zeros((nv, n1 + no)), -rho * np.eye(nv), PH.T],
-                    [PA, PH, -Pz],
-                ]) << 0)
-                n_lmis += 1
-    cons = cons[:2] + [c_ if not isinstance(c_, cp.constraints.PSD) else _with_margin(c_, margin) for c_ in cons[2:]]
+                                    sym=CVXPY.sym)
+    else:                   # reference block, (43) in Schur form per (controller, observer) pair
+        blocks = step2_exact_blocks(ctrl, obs, P1, Q1, Q2, R, A_r, B_r, P2, P3, M, rho, alg=CVXPY, sym=CVXPY.sym)
+    cons += [_with_margin(blk << 0, margin) for _, blk in blocks]
+    n_lmis = len(blocks)
     prob = cp.Problem(cp.Minimize(rho + p2_weight * cp.trace(P2)), cons)
     build = time.perf_counter() - t_build
     t0 = time.perf_counter()
@@ -643,7 +602,7 @@ def _sym(P, name):
     asym = float(np.max(np.abs(P - P.T))) if P.size else 0.0
     if P.shape[0] != P.shape[1] or asym > 1e-8 * max(1.0, float(np.max(np.abs(P)))):
         raise ValueError(f"{name}: must be square and symmetric (shape {P.shape}, max |P - P^T| = {asym:.3g})")
-    return 0.5 * (P + P.T)
+    return symmetrize(P)
 
 
 def _psd(Q, name, n):
@@ -714,13 +673,3 @@ def _with_margin(con, margin):
     if margin <= 0:
         return con
     return expr >> margin * np.eye(expr.shape[0])
-
-
-def _const_sym(M):
-    return 0.5 * (M + M.T)
-
-
-def _sblock(rows):
-    """cp.bmat of a block matrix given symmetric by construction; symmetrize exactly."""
-    B = cp.bmat(rows)
-    return 0.5 * (B + B.T)

@@ -1,9 +1,10 @@
 """Independent verification of Theorem 1 (LMI (22)) and observability diagnostics.
 
-Nothing here uses cvxpy: the blocks of (22) are rebuilt with numpy from the
-Lyapunov matrix P and the *gains* L_i (Y_i = P L_i, Appendix B (73)-(74)), so a
-solution is checked independently of the solver's own variables and of the
-symmetrization cvxpy applies to ``X >> 0`` constraints.
+No cvxpy expression is evaluated here: the blocks of (22) are assembled with numpy, by the
+same function the SDP uses (:func:`nlos_repro.lmi.problems.theorem1_block` with
+:data:`~nlos_repro.lmi.problems.NUMPY`), from the Lyapunov matrix P and the *gains* L_i
+(Y_i = P L_i, Appendix B (73)-(74)), so a solution is checked independently of the solver's
+own variables and of the symmetrization cvxpy applies to ``X >> 0`` constraints.
 
 Tolerance
 ---------
@@ -41,6 +42,8 @@ import numpy as np
 from repro_core.linsys import as_matrix, as_square, block_report, group_identical, hinf_norm_squared, symmetrize
 
 from .checks import as_matrix_list, check_pairs, check_rho, check_tol, check_weight, validate_system
+from .problems import NUMPY
+from .problems import theorem1_block as _theorem1_block
 
 __all__ = [
     "DEFAULT_RTOL",
@@ -196,7 +199,7 @@ class UnobservableMode:
 
 
 def theorem1_block(A_bar, H_bar, C_bar, Q, P, Y, rho) -> np.ndarray:
-    """Assemble one block of LMI (22) with numpy.
+    """Assemble one block of LMI (22) with numpy (:func:`nlos_repro.lmi.problems.theorem1_block`).
 
     Parameters
     ----------
@@ -223,22 +226,8 @@ def theorem1_block(A_bar, H_bar, C_bar, Q, P, Y, rho) -> np.ndarray:
         The third block row holds ``-Y_i^T`` (the transpose of the bottom-row
         entry ``-Y_i``; the paper's typesetting of (22) shows ``-Y_i`` there).
     """
-    A = np.asarray(A_bar, float)
-    H = np.asarray(H_bar, float)
-    C = np.asarray(C_bar, float)
-    Q = np.asarray(Q, float)
-    P = np.asarray(P, float)
-    Y = np.asarray(Y, float)
-    n, nv, nz = A.shape[0], H.shape[1], C.shape[0]
-    X = P @ A - Y @ C
-    PH = P @ H
-    z = np.zeros
-    return np.block([
-        [Q - P, z((n, nv)), z((n, nz)), X.T],
-        [z((nv, n)), -rho * np.eye(nv), z((nv, nz)), PH.T],
-        [z((nz, n)), z((nz, nv)), -rho * np.eye(nz), -Y.T],
-        [X, PH, -Y, -P],
-    ])
+    A, H, C, Q, P, Y = (np.asarray(X_, float) for X_ in (A_bar, H_bar, C_bar, Q, P, Y))
+    return _theorem1_block(A, H, C, Q, P, Y, float(rho), alg=NUMPY)
 
 
 def verify_theorem1(A_bar, H_bar, C_bars, Q, P, L, rho, pairs="all", tol=DEFAULT_RTOL):

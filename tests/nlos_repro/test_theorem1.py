@@ -8,6 +8,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from nlos_repro.augmented import jacobian_example
+from nlos_repro.lmi import problems
 from nlos_repro.lmi import theorem1 as t1mod
 from nlos_repro.lmi.solvers import available_solvers, solve_sdp
 from nlos_repro.lmi.theorem1 import design_theorem1, rho_lower_bound
@@ -232,10 +233,43 @@ def test_numpy_block_matches_cvxpy_block():
     Y = cp.Variable((n, nz))
     rho = cp.Variable()
     P.value, Y.value, rho.value = P0, Y0, 2.5
-    expr = t1mod._phi(A, H, Q, P, Y, C, rho).value
+    expr = problems.theorem1_block(A, H, C, Q, P, Y, rho, alg=problems.CVXPY).value
     ref = theorem1_block(A, H, C, Q, P0, Y0, 2.5)
     assert np.array_equal(expr, expr.T)  # symmetric on purpose, not by cvxpy's (X + X^T)/2
-    assert np.allclose(expr, ref)
+    assert np.allclose(expr, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # the numpy algebra on a batch gives every member's block
+    Pb, Yb = np.stack([P0, 2 * P0]), np.stack([Y0, -Y0])
+    batch = problems.theorem1_block(A, H, C, Q, Pb, Yb, np.array([2.5, 1.0])[:, None, None], alg=problems.NUMPY)
+    assert np.allclose(batch[1], theorem1_block(A, H, C, Q, 2 * P0, -Y0, 1.0))
+
+
+@pytest.mark.parametrize("pairs", ["all", "relaxed"])
+def test_solver_blocks_and_checked_blocks_are_the_same_function(nlos6, pairs):
+    """The SDP's cvxpy block (22) at the solver's point equals the numpy block (1e-9 relative),
+    and the verification's eigenvalues (blocks from P and Y_i = P L_i) are those of the cvxpy
+    blocks at (P, P L_i, rho): one assembly of (22), two algebras."""
+    A, H, Cs, Q = nlos6
+    r = design_theorem1(A, H, Cs, Q, pairs=pairs, share_gains=False)
+    n, nz = A.shape[0], Cs[0].shape[0]
+    P, Y, rho = cp.Variable((n, n), symmetric=True), cp.Variable((n, nz)), cp.Variable()
+    J = len(Cs)
+    lam = np.full((J, J), np.nan)
+    for i in range(J):
+        for j in range(J):
+            P.value, Y.value, rho.value = r.P, r.Y[i], r.rho
+            cvx = problems.theorem1_block(A, H, Cs[j], Q, P, Y, rho, alg=problems.CVXPY).value
+            num = problems.theorem1_block(A, H, Cs[j], Q, r.P, r.Y[i], r.rho, alg=problems.NUMPY)
+            assert np.abs(cvx - num).max() <= 1e-9 * np.abs(num).max()
+            Y.value = r.P @ r.L[i]  # what the check uses
+            lam[i, j] = np.linalg.eigvalsh(problems.theorem1_block(A, H, Cs[j], Q, P, Y, rho,
+                                                                   alg=problems.CVXPY).value)[-1]
+    checked = r.verification.block_max_eig
+    if pairs == "all":
+        scale = max(1.0, float(np.nanmax(np.abs(checked))))
+        assert np.nanmax(np.abs(lam - checked)) <= 1e-9 * scale
+    else:  # the relaxed report holds Phi_ii and Phi_ij + Phi_ji (i < j); compare the diagonal
+        assert np.allclose(np.diag(checked), np.diag(lam), rtol=0, atol=1e-9 * max(1.0, np.abs(lam).max()))
+    assert r.verification.passed and r.verification.worst_eig <= r.verification.threshold
 
 
 # ----------------------------------------------------------------------------- failures

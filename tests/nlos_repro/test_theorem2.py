@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from nlos_repro import tracking as tr
 from nlos_repro.config import SectionV
@@ -186,3 +187,102 @@ def test_certificate_weight_includes_the_control_penalty(small_design):
     lp = tr.closed_loop_combinations(small_design, all_pairs=False)[0]
     np.testing.assert_allclose(b["W"], small_design.Q_bar + lp.F.T @ small_design.R @ lp.F)
     assert np.abs(b["W"] - small_design.Q_bar).max() > 0  # K^T R K is in W, not left out
+
+
+# ----------------------------------------------------------------------------- one assembly, two algebras
+
+
+def _cvx_value(fun, values):
+    """Evaluate a block function with cvxpy unknowns set to ``values`` (name -> array or list of arrays)."""
+    import cvxpy as cp
+
+    var = {}
+    for k, v in values.items():
+        if isinstance(v, list):
+            var[k] = [cp.Variable(np.shape(x), symmetric=k in ("Rs", "Ss")) for x in v]
+            for x_, x in zip(var[k], v):
+                x_.value = x
+        else:
+            var[k] = cp.Variable(np.shape(v), symmetric=k in ("P2", "P3"))
+            var[k].value = v
+    return [(lab, blk.value) for lab, blk in fun(var)]
+
+
+def _rel_gap(a, b):
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+
+
+def test_exact_step2_block_is_43_in_schur_form():
+    """The Schur complement of step2_exact_blocks on -P_z is theorem2_block of the reduced loop."""
+    from nlos_repro.lmi.problems import ControllerCombination, ObserverCombination, NUMPY, step2_exact_blocks
+
+    rng = np.random.default_rng(5)
+    n1, no, nz, nv, m = 3, 4, 2, 3, 2
+    c = ControllerCombination(0.3 * _rand(rng, n1, n1), _rand(rng, n1, no), _rand(rng, n1, nv), _rand(rng, m, n1),
+                              _rand(rng, m, no), g=0)
+    o = ObserverCombination(0.3 * _rand(rng, no, no), _rand(rng, nz, no), _rand(rng, no, nv), _rand(rng, nz, nv), g=0)
+    S = _rand(rng, n1, n1)
+    P1 = S @ S.T + np.eye(n1)
+    S = _rand(rng, no, no)
+    P3 = S @ S.T + np.eye(no)
+    L = 0.2 * _rand(rng, no, nz)
+    Q1, Q2, R = np.eye(n1), 0.5 * np.eye(no), 0.3 * np.eye(m)
+    A_r, B_r = 0.5 * np.eye(2), 0.5 * np.eye(2)
+    rho = 7.0
+    blocks = step2_exact_blocks([c], [o], P1, Q1, Q2, R, A_r, B_r, np.eye(2), P3, [P3 @ L], rho, alg=NUMPY)
+    assert [lab for lab, _ in blocks] == ["reference block", "(43) ctrl 0 obs 0"]
+    B = blocks[1][1]
+    k = n1 + no + nv
+    Pz = scipy.linalg.block_diag(P1, P3)
+    schur = B[:k, :k] + B[:k, k:] @ np.linalg.solve(Pz, B[k:, :k])
+    Az = np.block([[c.A11, c.A13], [np.zeros((no, n1)), o.A - L @ o.C]])
+    Hz = np.vstack([c.H1, o.H - L @ o.N])
+    ref = theorem2_block(Az, Hz, Pz, scipy.linalg.block_diag(Q1, Q2), np.hstack([c.F1, c.F3]), R, rho)
+    assert _rel_gap(schur, ref) < 1e-10
+
+
+def test_step2_paper_blocks_cvxpy_and_numpy_agree():
+    from nlos_repro.lmi.problems import CVXPY, NUMPY, step2_paper_blocks
+
+    rng = np.random.default_rng(6)
+    n1, no, nz, nv, m = 2, 3, 2, 2, 1
+    ctrl = [{"A11": _rand(rng, n1, n1), "A13": _rand(rng, n1, no), "H1": _rand(rng, n1, nv), "F1": _rand(rng, m, n1),
+             "F3": _rand(rng, m, no), "g": g} for g in (0, 1, None)]
+    obs = [{"A": _rand(rng, no, no), "C": _rand(rng, nz, no), "H": _rand(rng, no, nv), "N": _rand(rng, nz, nv), "g": g}
+           for g in (0, 1, 1)]
+    sym = lambda k: (lambda S: S + S.T)(_rand(rng, k, k))  # noqa: E731
+    vals = {"P2": sym(2), "P3": sym(no), "M": [_rand(rng, no, nz) for _ in range(2)], "Rs": [sym(no), sym(no)],
+            "Ss": [sym(nv), sym(nv)], "rho": np.array(3.0)}
+    args = (ctrl, obs, np.eye(n1), np.eye(n1), np.eye(no), np.eye(m), 0.5 * np.eye(2), 0.5 * np.eye(2), 2)
+
+    def cvx(v):
+        return step2_paper_blocks(*args, v["P2"], v["P3"], v["M"], v["Rs"], v["Ss"], v["rho"], alg=CVXPY,
+                                  sym=CVXPY.sym)
+
+    num = step2_paper_blocks(*args, vals["P2"], vals["P3"], vals["M"], vals["Rs"], vals["Ss"], 3.0, alg=NUMPY)
+    got = _cvx_value(cvx, vals)
+    assert [lab for lab, _ in got] == [lab for lab, _ in num]
+    assert len(num) == 1 + 3 + 2 + 4  # reference, (53) per obs, (54) per group, (55) per ctrl and group
+    assert max(_rel_gap(g, n) for (_, g), (_, n) in zip(got, num)) < 1e-9
+
+
+def test_exact_step2_blocks_at_the_solution_cvxpy_equals_numpy(small_design):
+    """Step 2 "exact" as the solver posed it (cvxpy, at its point) equals the numpy block at the
+    same point to 1e-9 relative; every block holds with its margin, and the check of (43) on the
+    full loop passes with the same P2, P3, L."""
+    from nlos_repro.lmi.problems import CVXPY, NUMPY, step2_exact_blocks
+
+    assert small_design.design.step2_method == "exact"
+    inp = tr.step2_inputs(SectionV(), smoothing=False)
+    assert np.abs(inp["P1"] - small_design.P1).max() <= 1e-12 * np.abs(small_design.P1).max()  # same Step 1
+    s2 = small_design.step2
+    args = (inp["ctrl"], inp["obs"], inp["P1"], inp["Q1"], inp["Q2"], inp["R"], inp["A_r"], inp["B_r"])
+    vals = {"P2": s2.P2, "P3": s2.P3, "M": list(s2.M), "rho": np.array(s2.rho)}
+    got = _cvx_value(lambda v: step2_exact_blocks(*args, v["P2"], v["P3"], v["M"], v["rho"], alg=CVXPY,
+                                                  sym=CVXPY.sym), vals)
+    num = step2_exact_blocks(*args, s2.P2, s2.P3, list(s2.M), s2.rho, alg=NUMPY)
+    assert len(num) == s2.n_lmis
+    assert max(_rel_gap(g, n) for (_, g), (_, n) in zip(got, num)) < 1e-9
+    lam = [np.linalg.eigvalsh(n)[-1] / max(1.0, np.abs(n).max()) for _, n in num]
+    assert max(lam) <= small_design.design.verify_rtol  # the solver's blocks hold at its point
+    assert small_design.verification.passed
