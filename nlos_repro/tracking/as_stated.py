@@ -26,19 +26,32 @@ them for the variant's Step 1) and then:
   problem "not settled"); feasible when a solver point passes the check and no certificate
   does.
 
-Run time, measured on the 2-core reproduction machine while other jobs ran: the eight Step 1
-cases of notebook 3 (one and all rules, floors 0 and 1e-2, both coefficient sets) took 74-108 s
-with SDPA and CLARABEL and the SDPA certificate; the six quick-mode cases 15 s with SDPA alone and
-the structural certificate only (``solvers=("SDPA",), certificate_solver=None``). Step 2 for the
-scaled and the paper's coefficients took 86-108 s each with SCS stopped by its 60 s time limit
-(SDPA about 20 s, the SDPA certificate on one gain group 7-20 s, assembling the 1621-unknown
-system 3-4 s); with :data:`STEP2_SOLVER_OPTIONS` (SCS capped at 2000 iterations, about 20 s) the
-two cases took 96 s.
+What runs where (notebook 3, full build): Step 1 -- SDPA on all eight cases, CLARABEL on the four
+one-rule cases (``corroboration_rules``; on the all-rules cases, whose system contains the
+one-rule blocks and is settled by the same checked certificate, CLARABEL ended in a solver error
+in all four cases), the SDPA certificate of (floor, rule 0) once per configuration and floor
+(``share_certificates``: the one- and all-rules cases pose the same subproblem). Step 2 -- SDPA on
+both cases, SCS (2000 iterations) on the paper's coefficients only (``corroboration_cases``), the
+SDPA certificate only where the PBH certificate does not settle the case (the scaled
+coefficients: PBH radius 168; with the paper's the PBH certificate is exact, radius 4e11). The
+quick build runs six Step 1 cases with SDPA alone and the structural certificate alone, and no
+Step 2.
+
+Run time, CPU seconds of the process and its SDPA subprocesses, on the 2-core reproduction
+machine while other jobs ran (load average 1-13 for the first setting, 12-17 for the second; wall
+times 3-5x the CPU): Step 1, eight cases, 119 s with every solver on every case and the
+certificate per case, 31.6 s as above; Step 2, two cases, 104 s with both solvers and the SDPA
+certificate on each case, 52.7 s as above. Every outcome, certificate and number is the same in both settings except the
+entries "not run" (the solver's status and point of the runs left out). Alone, per Step 2 case:
+SDPA 9-11 s, SCS 22 s at 2000 iterations (5-6 s at 500, where its status on the paper's
+coefficients is optimal_inaccurate instead of infeasible_inaccurate), the SDPA certificate on one
+gain group 11 s, assembling the 1621-unknown system with the variant's Step 1 4-5 s.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import inspect
 import re
 import time
@@ -149,6 +162,22 @@ def _step1_matrices(cfg, rules):
     raise ValueError(f"rules: must be 'one' or 'all', got {rules!r}")
 
 
+_RULE_WORDS = {"one": "one-rule", "all": "all-rules"}
+
+
+def _system_digest(system) -> str:
+    """SHA-256 of a system's blocks (labels, F0, F, margins): equal digests, the same LMI problem."""
+    h = hashlib.sha256()
+    for lab, F0, F, m in zip(system.labels, system.F0, system.F, system.margins):
+        F = F.tocsr(copy=True)   # a copy: sorting the indices must not touch the system
+        F.sort_indices()
+        for part in (str(lab).encode(), np.float64(m).tobytes(), np.ascontiguousarray(F0, float).tobytes(),
+                     F.indptr.tobytes(), F.indices.tobytes(), F.data.tobytes(), str(F.shape).encode()):
+            h.update(part)
+    h.update(str(system.n_vars).encode())
+    return h.hexdigest()
+
+
 def _status(run) -> str:
     """A solver's status as cvxpy reported it; an exception as "error: " and a short reason."""
     if run.status == "error" and run.error:
@@ -232,7 +261,7 @@ def _judge(system, runs, cands, radius_min, *, boundary=None):
 
 
 def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
-                    rtol=DEFAULT_RTOL, solver_options=None):
+                    rtol=DEFAULT_RTOL, solver_options=None, corroboration_rules=("one",), share_certificates=True):
     """Step 1 (49) as printed for several cases, settled with two solvers and a checked certificate.
 
     Parameters
@@ -252,11 +281,23 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
     solver_options : dict, optional
         Per-solver options (merged over
         :data:`nlos_repro.lmi.solvers.DEFAULT_SOLVER_OPTIONS`).
+    corroboration_rules : sequence of str
+        The rules ("one", "all") of the cases on which the solvers after the first run; on the
+        other cases their status is ``"not run"``.  Default ("one",): the all-rules system
+        contains the one-rule blocks, so the checked certificates of the one-rule block (PBH,
+        the solver's multipliers) settle it without a second solver, which there costs most of
+        the table's time (CLARABEL on the three 71 x 71 blocks; see the module docstring).
+    share_certificates : bool
+        True (default): the solver's certificate problem (the floor and rule 0), the same for the
+        one- and all-rules cases of one configuration and floor (equal digests of the blocks), is
+        solved once and its checked result reused.  False: solved per case (the benchmark's
+        reference).
 
     Returns
     -------
     list of dict
-        Per case: the status of each solver (``"status <SOLVER>"``), the check of each
+        Per case: the status of each solver (``"status <SOLVER>"``, ``"not run"`` for a solver
+        that ``corroboration_rules`` skips), the check of each
         solver's point on (49) as posed, min eig and condition number of W1 and the check of
         (46) with P1 = W1^-1, K = Y P1 (for the first solver that returned a point; ``"point
         from"``), the uncontrollable modes with |z| >= 1, the PBH certificate and the solver's
@@ -266,14 +307,20 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
     """
     if not solvers:
         raise ValueError("solvers: need at least one solver")
+    bad = [r for r in corroboration_rules if r not in ("one", "all")]
+    if bad:
+        raise ValueError(f"corroboration_rules: must hold 'one' and/or 'all', got {bad!r}")
     rows = []
+    farkas_runs = {}   # the least-violation problem of (floor, rule 0) is the same for "one" and "all": solved once
     for name, cfg, rules, floor in cases:
         t0 = time.perf_counter()
         A_list, B_list, n = _step1_matrices(cfg, rules)
         Q1 = cfg.q1 * np.eye(n)
         R = cfg.r * np.eye(2)
         system = cert.step1_system(A_list, B_list, Q1, R, w_floor=floor)
-        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in solvers]
+        active = solvers if rules in corroboration_rules else solvers[:1]
+        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in active]
+        skipped = [s for s in solvers if s not in active]
         first = next((r for r in runs if r.x is not None), None)
         min_eig = cond = float("nan")
         check46 = "no solver point"
@@ -294,7 +341,10 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
         farkas = None
         if certificate_solver is not None and floor > 0:
             sub = system.subset([0, 1])
-            fr = cert.farkas_certificate(sub, certificate_solver)
+            key = (certificate_solver, _system_digest(sub) if share_certificates else len(rows))
+            if key not in farkas_runs:
+                farkas_runs[key] = cert.farkas_certificate(sub, certificate_solver)
+            fr = farkas_runs[key]   # its numpy check was made on a system with the same digest
             farkas = (fr, fr.check)
         boundary = None
         if floor == 0:
@@ -310,8 +360,14 @@ def as_stated_table(cases, *, solvers=("SDPA", "CLARABEL"), certificate_solver="
         row = {"coefficients": name, "rules": rules, "W1 floor": floor}
         for r in runs:
             row[f"status {r.solver}"] = _status(r)
+        for s_ in skipped:
+            row[f"status {s_.upper()}"] = "not run"
         row.update({
-            "points on (49) as posed": "; ".join(_point_text(r) for r in runs),
+            "points on (49) as posed": "; ".join([_point_text(r) for r in runs]
+                                                 + [f"{s_.upper()}: not run on the {_RULE_WORDS[rules]} cases "
+                                                    "(corroboration on the " + (" and ".join(
+                                                        _RULE_WORDS[r_] for r_ in corroboration_rules) or "no")
+                                                    + " cases only)" for s_ in skipped]),
             "point from": first.solver if first is not None else "none",
             "min eig W1": min_eig, "cond W1": cond, "(46) check": check46,
             "uncontrollable |z|>=1 (z, dim)": "; ".join(
@@ -390,7 +446,8 @@ STEP2_SOLVER_OPTIONS = {"SCS": {"time_limit_secs": 0, "max_iters": 2000}}
 
 
 def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver="SDPA", radius_min=RADIUS_MIN,
-                          rtol=DEFAULT_RTOL, solver_options=STEP2_SOLVER_OPTIONS):
+                          rtol=DEFAULT_RTOL, solver_options=STEP2_SOLVER_OPTIONS, solver_certificate_always=False,
+                          corroboration_cases=None):
     """The paper's Step 2 (53)-(55) for several cases, settled with two solvers and checked certificates.
 
     Parameters
@@ -403,10 +460,19 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
     certificate_solver : str or None
         Its multipliers of the least-violation problem on the blocks of one observer gain
         group (the group of the PBH mode; all blocks if that fails) are checked as a certificate.
+    solver_certificate_always : bool
+        False (default): the solver's certificate is computed only where the structural (PBH)
+        certificate does not settle the case by itself (checked with ``c`` above its rounding
+        bound and radius >= ``radius_min``); where it does, the column says "not run" and why.
+        True: always.
+    corroboration_cases : sequence of str, optional
+        Labels of the cases on which the solvers after the first run (their status is ``"not
+        run"`` on the others); None (default): every case.  Notebook 3 runs SCS on the paper's
+        coefficients only (see the module docstring for the times).
     radius_min, rtol : float
     solver_options : dict, optional
         Per-solver options merged over :data:`nlos_repro.lmi.solvers.DEFAULT_SOLVER_OPTIONS`
-        (default :data:`STEP2_SOLVER_OPTIONS`: SCS stops after 2000 iterations, about 20 s
+        (default :data:`STEP2_SOLVER_OPTIONS`: SCS stops after 2000 iterations, 22 CPU s
         here).
 
     Returns
@@ -425,11 +491,14 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
         t0 = time.perf_counter()
         prob = paper_step2_system(cfg, design)
         system, ctrl, obs = prob["system"], prob["ctrl"], prob["obs"]
-        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in solvers]
+        active = solvers if corroboration_cases is None or name in corroboration_cases else solvers[:1]
+        runs = [cert.solve_feasibility(system, s, rtol=rtol, solver_options=solver_options) for s in active]
         Z, info = cert.step2_pbh_certificate(system, ctrl, obs)
         pbh = None if Z is None else cert.check_certificate(system, Z, source="PBH unobservable mode")
         farkas = None
-        if certificate_solver is not None:
+        pbh_settles = (pbh is not None and pbh.kind == "infeasible" and pbh.value > pbh.value_bound
+                       and pbh.radius >= radius_min)
+        if certificate_solver is not None and (solver_certificate_always or not pbh_settles):
             g = info.get("group", 0) if Z is not None else 0
             keep = [k for k, lab in enumerate(system.labels)
                     if lab == "P3 floor" or lab == f"(54) group {g}" or lab.endswith(f"group {g}")
@@ -446,12 +515,19 @@ def as_stated_step2_table(cases, *, solvers=("SDPA", "SCS"), certificate_solver=
         row = {"coefficients": name, "unknowns": system.n_vars, "LMI blocks": len(system.F0)}
         for r in runs:
             row[f"status {r.solver}"] = _status(r)
+        skipped = [s_.upper() for s_ in solvers if s_ not in active]
+        for s_ in skipped:
+            row[f"status {s_}"] = "not run"
         fchk = None if farkas is None else farkas.check
         row.update({
-            "points": "; ".join(_point_text(r) for r in runs),
+            "points": "; ".join([_point_text(r) for r in runs]
+                                + [f"{s_}: not run on this case (corroboration on "
+                                   f"{', '.join(corroboration_cases) or 'no case'} only)" for s_ in skipped]),
             "PBH mode": mode,
             "PBH certificate": _cert_text(pbh),
-            "solver certificate": ("not run" if farkas is None else
+            "solver certificate": (("not run: the PBH certificate settles the case (radius >= "
+                                    f"{radius_min:.0e})" if certificate_solver is not None and pbh_settles
+                                    else "not run") if farkas is None else
                                    f"{farkas.solver} ({farkas.status}, least violation t* = "
                                    f"{farkas.t if farkas.t is not None else float('nan'):.3g}): " + _cert_text(fchk)),
         })

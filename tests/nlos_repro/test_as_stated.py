@@ -151,3 +151,65 @@ def test_solver_errors_are_a_status_and_a_short_reason():
     out = as_stated.as_stated_summary(rows)
     assert out == [{"coefficients": "a", "rules": "one", "W1 floor": 0.0, "(46) check": "no solver point",
                     "status SDPA": s, "outcome": "infeasible"}]
+
+
+def test_second_solver_runs_on_the_one_rule_cases_only_and_says_so(monkeypatch):
+    # the all-rules system contains the one-rule blocks: its checked PBH certificate settles it without the
+    # second solver, which is marked "not run"; the least-violation problem of (floor, rule 0) is the same
+    # for both cases and is solved once
+    from nlos_repro.tracking import as_stated
+
+    calls = {"feasibility": [], "farkas": 0}
+    real_solve, real_farkas = cert.solve_feasibility, cert.farkas_certificate
+
+    def solve(system, solver, **kw):
+        calls["feasibility"].append((len(system.F0), solver))
+        return real_solve(system, solver, **kw)
+
+    def farkas(system, solver, **kw):
+        calls["farkas"] += 1
+        return real_farkas(system, solver, **kw)
+
+    monkeypatch.setattr(as_stated.cert, "solve_feasibility", solve)
+    monkeypatch.setattr(as_stated.cert, "farkas_certificate", farkas)
+    cfg = SectionV()
+    rows = tr.as_stated_table([("scaled", cfg, "one", 1e-2), ("scaled", cfg, "all", 1e-2)],
+                              solvers=("SDPA", "TESTSOLVER"), certificate_solver="SDPA", corroboration_rules=())
+    assert calls["feasibility"] == [(2, "SDPA"), (4, "SDPA")]   # floor + 1 rule, floor + 3 rules
+    assert calls["farkas"] == 1
+    for row in rows:
+        assert row["status TESTSOLVER"] == "not run"
+        assert "TESTSOLVER: not run" in row["points on (49) as posed"]
+        assert row["outcome"].startswith("infeasible: a checked certificate (PBH left eigenvector)")
+    assert rows[0]["solver certificate"] == rows[1]["solver certificate"]
+    assert rows[0]["solver certificate"].startswith("SDPA (")
+    with pytest.raises(ValueError, match="corroboration_rules"):
+        tr.as_stated_table([("scaled", cfg, "one", 1e-2)], corroboration_rules=("some",))
+
+
+def test_system_digest_tells_equal_and_different_systems():
+    from nlos_repro.tracking import as_stated
+
+    cfg = SectionV()
+    A_list, B_list, n = as_stated._step1_matrices(cfg, "all")
+    A1, B1, _ = as_stated._step1_matrices(cfg, "one")
+    Q1, R = cfg.q1 * np.eye(n), cfg.r * np.eye(2)
+    s_all = cert.step1_system(A_list, B_list, Q1, R, w_floor=1e-2).subset([0, 1])
+    s_one = cert.step1_system(A1, B1, Q1, R, w_floor=1e-2).subset([0, 1])
+    s_other = cert.step1_system(A1, B1, Q1, R, w_floor=2e-2).subset([0, 1])
+    assert as_stated._system_digest(s_all) == as_stated._system_digest(s_one)
+    assert as_stated._system_digest(s_other) != as_stated._system_digest(s_one)
+
+
+def test_step2_solver_certificate_is_skipped_only_where_the_pbh_certificate_settles(monkeypatch):
+    from nlos_repro.tracking import as_stated
+
+    def no_farkas(*a, **k):
+        raise AssertionError("the solver certificate must not run when the PBH certificate settles the case")
+
+    monkeypatch.setattr(as_stated.cert, "farkas_certificate", no_farkas)
+    monkeypatch.setattr(as_stated.cert, "solve_feasibility", lambda system, s, **kw: cert.FeasibilityRun(
+        s, "infeasible", None, None, 0.0))
+    row = tr.as_stated_step2_table([("paper", PAPER)], solvers=("SDPA",), certificate_solver="SDPA")[0]
+    assert row["solver certificate"].startswith("not run: the PBH certificate settles the case")
+    assert row["outcome"].startswith("infeasible: a checked certificate (PBH unobservable mode)")
