@@ -3,17 +3,183 @@
 Notebooks executed by the tests must not overwrite the real report: their results go to a
 temporary build directory, and they run in quick mode (small Monte Carlo counts), which
 each notebook reports in its parameters cell.
+
+Parallel sessions (``make test`` runs ``pytest -n 2 --dist loadgroup``, pytest-xdist): every
+worker is a separate process with its own session- and module-scoped fixtures. So that nothing
+is computed twice or by two processes at once:
+
+- each worker writes into a build directory of its own;
+- tests linked through a shared fixture of scope module, class, package or session that is
+  defined in this project (``quick_report``, the LMI designs of a test module, the teleoperation
+  ``study``, ...) form one work unit and run in one worker, one after another, with the fixture
+  built once (the connected components of the tests and those fixtures; the session fixtures of
+  one conftest count as one, since they may call each other through ``request.getfixturevalue``;
+  stateless fixtures, :data:`STATELESS_FIXTURES`, link nothing);
+- the units are ordered longest first (the quick report build and the notebooks by the reference
+  timings of ``report/timings-reference.json``, then the larger groups, then the single tests),
+  so that the long items start at once on both workers and the short tests fill in at the end.
+
+The workers compute this plan from their collection (they have the fixtures; the controller
+sees only test ids) and write it to a directory the controller created; the controller's
+scheduler (:func:`pytest_xdist_make_scheduler`, replacing xdist's ``loadgroup`` scheduler, whose
+``xdist_group`` marks no longer reach the controller under pytest 9.2) reads it and hands out whole
+units. A serial session (no ``-n``) is left exactly as collected.
 """
 
+import json
 import os
+import shutil
 import tempfile
+from pathlib import Path
+
+import pytest
 
 from repro_core.paths import BUILD_ENV, QUICK_ENV, ROOT
+
+#: Fixtures of wider than function scope that hold no computed state: sharing them is no reason
+#: to run two tests in the same worker.
+STATELESS_FIXTURES = frozenset({"run_builder"})
+
+_OWN_BUILD = "NLOS_REPRO_TEST_SESSION_BUILD_DIR"  # the build directory this conftest made (not the user's)
+_PLAN_ENV = "NLOS_REPRO_TEST_PLAN_DIR"  # where the xdist workers write the work units for the controller
+_SHARED_SCOPES = ("session", "package", "module", "class")
+_REFERENCE_TIMINGS = ROOT / "report" / "timings-reference.json"
 
 
 def pytest_configure(config):
     os.environ.setdefault(QUICK_ENV, "1")
-    if BUILD_ENV not in os.environ:
-        os.environ[BUILD_ENV] = tempfile.mkdtemp(prefix="nlos-repro-test-build-")
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    made_here = os.environ.get(_OWN_BUILD)
+    if BUILD_ENV not in os.environ or (worker and made_here == os.environ[BUILD_ENV]):
+        # a fresh directory per process: an xdist worker does not share the controller's
+        made_here = tempfile.mkdtemp(prefix=f"nlos-repro-test-build-{worker or 'main'}-")
+        os.environ[BUILD_ENV] = os.environ[_OWN_BUILD] = made_here
+        config.add_cleanup(lambda: shutil.rmtree(made_here, ignore_errors=True))
     os.environ.setdefault("MPLBACKEND", "Agg")
     os.environ.setdefault("MATPLOTLIBRC", str(ROOT / "repro_core" / "matplotlibrc"))  # the report's one style
+    if not worker and config.pluginmanager.hasplugin("xdist") and config.getvalue("dist") == "loadgroup" \
+            and config.getvalue("numprocesses"):
+        # the controller, before it starts the workers (they inherit the environment)
+        os.environ[_PLAN_ENV] = tempfile.mkdtemp(prefix="nlos-repro-test-plan-")
+        config.add_cleanup(lambda: shutil.rmtree(os.environ.pop(_PLAN_ENV), ignore_errors=True))
+
+
+@pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist: only called when it distributes the tests
+def pytest_xdist_make_scheduler(config, log):
+    if config.getvalue("dist") != "loadgroup":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class FixtureGroupScheduling(LoadScopeScheduling):
+        """xdist's scope scheduling with the work units the workers planned (module docstring)."""
+
+        def __init__(self, config, log=None):
+            super().__init__(config, log)
+            config.option.loadscopereorder = False  # keep the plan's order (longest first), not by size
+            self._units = None
+
+        def _split_scope(self, nodeid):
+            if self._units is None:  # first called once every worker has collected: the plan is there
+                self._units = _read_plan()
+            return self._units.get(nodeid, nodeid)
+
+    return FixtureGroupScheduling(config, log)
+
+
+def pytest_collection_modifyitems(config, items):
+    plan_dir = os.environ.get(_PLAN_ENV)
+    if not (hasattr(config, "workerinput") and plan_dir):
+        return  # serial session, or another xdist mode: the collection order stays as it is
+    groups = _fixture_groups(items)
+    order = _unit_order(items, groups)
+    items.sort(key=lambda item: order[groups.get(item.nodeid, item.nodeid)])  # stable: a unit keeps its order
+    # every worker collects the same tests and so writes the same plan; the controller reads one
+    target = Path(plan_dir) / f"units-{config.workerinput['workerid']}.json"
+    partial = target.with_suffix(".part")
+    partial.write_text(json.dumps(groups, sort_keys=True), encoding="utf-8")
+    partial.replace(target)  # atomic: the controller never reads half a plan
+
+
+def _read_plan():
+    """The workers' ``{test id: work unit}`` (tests not in it are units of their own)."""
+    plans = sorted(Path(os.environ[_PLAN_ENV]).glob("units-*.json"))
+    if not plans:
+        raise RuntimeError(f"no work-unit plan from the xdist workers in ${_PLAN_ENV}: "
+                           "conftest.py's pytest_collection_modifyitems did not run in a worker")
+    return json.loads(plans[0].read_text(encoding="utf-8"))
+
+
+def _shared_fixture_keys(item):
+    """Keys of the project's wider-scoped fixtures that ``item`` uses (its whole closure)."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:  # an nbmake notebook: no fixtures
+        return []
+    keys = []
+    for name in info.names_closure:
+        defs = info.name2fixturedefs.get(name)
+        if not defs or name in STATELESS_FIXTURES:
+            continue
+        fixturedef = defs[-1]
+        if fixturedef.scope not in _SHARED_SCOPES or not fixturedef.baseid:
+            continue  # function scope, or a plugin's fixture (tmp_path_factory, ...)
+        if fixturedef.scope == "module":
+            where = item.nodeid.split("::")[0]  # the test file
+        elif fixturedef.scope == "class":
+            cls = getattr(item, "cls", None)
+            where = f"{item.nodeid.split('::')[0]}::{cls.__qualname__}" if cls else fixturedef.baseid
+        else:  # session fixtures of one conftest may call each other through request.getfixturevalue
+            where, name = fixturedef.baseid, "*"  # (report_under_test -> quick_report): one key for all
+        keys.append(f"{fixturedef.scope}|{where}|{name}")
+    return keys
+
+
+def _fixture_groups(items):
+    """``{nodeid: group}`` for the tests linked through shared fixtures (connected components)."""
+    parent = {}
+
+    def find(key):
+        while parent.setdefault(key, key) != key:
+            parent[key] = parent[parent[key]]
+            key = parent[key]
+        return key
+
+    keys_of = {}
+    for item in items:
+        keys = _shared_fixture_keys(item)
+        if keys:
+            keys_of[item.nodeid] = keys
+            for key in keys[1:]:
+                parent[find(key)] = find(keys[0])
+    members = {}
+    for keys in keys_of.values():
+        members.setdefault(find(keys[0]), set()).update(keys)
+    # name each component by its widest-scoped fixture key (then alphabetically): the same in every worker
+    names = {root: _group_name(min(keys, key=lambda k: (_SHARED_SCOPES.index(k.split("|")[0]), k)))
+             for root, keys in members.items()}
+    return {nodeid: names[find(keys[0])] for nodeid, keys in keys_of.items()}
+
+
+def _group_name(key):
+    scope, where, name = key.split("|")
+    label = f"{name}({where})" if name != "*" else f"{scope}({where})"
+    return label.replace("@", "_").replace("[", "(").replace("]", ")")  # xdist splits unit names at "@"
+
+
+def _unit_order(items, groups):
+    """Rank of every work unit: known long units first (longest first), then groups by size."""
+    try:
+        notebook_seconds = json.loads(_REFERENCE_TIMINGS.read_text(encoding="utf-8"))["quick"]
+    except (OSError, ValueError, KeyError):
+        notebook_seconds = {}
+    size, first_seen, seconds = {}, {}, {}
+    for position, item in enumerate(items):
+        unit = groups.get(item.nodeid, item.nodeid)
+        size[unit] = size.get(unit, 0) + 1
+        first_seen.setdefault(unit, position)
+        if {"quick_report", "report_under_test"} & set(getattr(item, "fixturenames", ())):
+            seconds[unit] = sum(notebook_seconds.values()) or float("inf")  # the session's quick build
+        elif item.path.suffix == ".ipynb":
+            seconds[unit] = notebook_seconds.get(item.path.name, 60.0)
+    ranked = sorted(size, key=lambda unit: (unit not in seconds, -seconds.get(unit, 0.0),
+                                            -size[unit], first_seen[unit]))
+    return {unit: rank for rank, unit in enumerate(ranked)}

@@ -4,7 +4,9 @@ The builder runs in quick mode with the project's build cache (``report/.cache/`
 ``make quick-report`` uses): a notebook runs only when its source, the package code,
 ``environment.txt`` or the mode changed since it was cached, so a second test session, or one
 after ``make quick-report``, re-executes nothing. The browser test and the warm-rebuild test
-of ``test_report_build.py`` share this build instead of each building their own.
+of ``test_report_build.py`` share this build instead of each building their own. In a parallel
+session (``make test``: pytest-xdist) every test using these session fixtures runs in the same
+worker, so the build happens once (the work units of the root ``conftest.py``).
 """
 
 import os
