@@ -19,9 +19,21 @@ times measured under load are not the idle times the targets refer to (main desi
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py [--full]
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py --notebook   # top costs of notebook 03, full mode
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py --bound      # covering variants: rho* vs running gain
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_theorem2.py --profile    # where the design times go (CPU s)
+
+``--bound`` designs the covering (sector) variants of :func:`nlos_repro.tracking.bound_variants` (P1 free in
+Step 2, six heading vertices, both) and prints rho*, the worst-case gain of the loop that runs along each
+design's own nominal run, their ratio, the design's CPU seconds (SDPA subprocesses included) and the LMI
+blocks; ``--profile`` splits the main and sector design times into this process (Step 1, cvxpy), the SDPA
+subprocess and the check of (43). ``--no-smoothing`` runs both on the pose model (seconds).
 
 ``--notebook`` times the expensive steps of notebook 03 with its full-mode settings, in its order
-(one line per step, with the share of the total), instead of the comparison above.
+(one line per step, with the share of the total; wall and CPU seconds, the CPU including the SDPA
+subprocesses), instead of the comparison above.  The as-stated demonstrations of Theorem 2 (Step 1
+(49), Step 2 (53)-(55)) are timed twice, as the notebook runs them and as it ran them before (every
+solver on every case, the solver's certificate on every case), with the outcomes compared; the
+"before" rows are not in the total.
 """
 
 from __future__ import annotations
@@ -82,9 +94,20 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--full", action="store_true", help="also run the naive design with the 23-state observer")
     ap.add_argument("--notebook", action="store_true", help="time the expensive steps of notebook 03 (full mode)")
+    ap.add_argument("--bound", action="store_true", help="only the table of covering design variants (rho* vs gain)")
+    ap.add_argument("--profile", action="store_true", help="only where the main and sector design times go")
+    ap.add_argument("--no-smoothing", action="store_true", help="--bound / --profile on the pose model (seconds)")
     args = ap.parse_args()
     if args.notebook:
         profile_notebook03()
+        return
+    if args.bound or args.profile:
+        print("load average (1, 5, 15 min) at start: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+        if args.profile:
+            profile_designs(not args.no_smoothing)
+        if args.bound:
+            bound_comparison(not args.no_smoothing)
+        print("load average at end: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
         return
     print("load average (1, 5, 15 min) at start: " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
           + f" on {os.cpu_count()} cores")
@@ -130,6 +153,48 @@ def main():
     print("load average at end: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
+def _cpu():
+    """CPU seconds of this process and of its finished children (the SDPA subprocesses)."""
+    t = os.times()
+    return t.user + t.system, t.children_user + t.children_system
+
+
+def bound_comparison(smoothing=True):
+    """rho* of the covering (sector) design variants against the worst-case gain of the loop that runs."""
+    from nlos_repro.tracking import bound
+
+    rows = bound.bound_table(SectionV(), bound.bound_variants(), np.random.default_rng(20215), smoothing=smoothing)
+    head = ("variant", "rho*", "gain (running)", "ratio", "design CPU s", "LMI blocks", "covers")
+    body = [(r.name, f"{r.rho:.6g}", f"{r.running_gain:.6g}", f"{r.ratio:.3f}", f"{r.design_cpu:.1f}", str(r.n_lmis),
+             str(r.covers)) for r in rows]
+    w = [max(len(x[k]) for x in [head, *body]) for k in range(len(head))]
+    print(f"covering design variants ({'with' if smoothing else 'without'} smoothing models); load "
+          f"{os.getloadavg()[0]:.1f}")
+    for r in [head, *body]:
+        print("  ".join(x.ljust(w[k]) for k, x in enumerate(r)))
+    print(f"best covering: {bound.best_covering(rows).name}")
+
+
+def profile_designs(smoothing=True):
+    """Where the design time goes: this process (Step 1, cvxpy compilation, checks) vs the SDPA subprocess,
+    and the final check of (43), in CPU seconds (load average stated)."""
+    cfg = SectionV()
+    for name, design in (("main (fast, common gain)", tr.TrackingDesign(common_gain=True)),
+                         ("sector", tr.TrackingDesign(construction="sector")),
+                         ("sector, P1 free", tr.TrackingDesign(construction="sector", step2_p1="free"))):
+        (s0, c0), w0 = _cpu(), time.perf_counter()
+        ctrl = tr.design_tracking(cfg, design, smoothing=smoothing, verify=False)
+        (s1, c1), w1 = _cpu(), time.perf_counter()
+        tr.verify_design(ctrl)
+        (s2, _), w2 = _cpu(), time.perf_counter()
+        st = ctrl.step2
+        print(f"{name}: rho* {ctrl.rho:.8g}; design {w1 - w0:.1f} s wall (load {os.getloadavg()[0]:.1f}): "
+              f"{s1 - s0:.1f} s CPU here (Step 1 {ctrl.step1.solve_time:.1f} s wall, Step 2 blocks {st.build_time:.1f} s "
+              f"wall, cvxpy compilation and unpacking inside the solve), {c1 - c0:.1f} s CPU in SDPA "
+              f"({st.n_lmis} blocks); check of (43) on every combination {s2 - s1:.1f} s CPU ({w2 - w1:.1f} s wall)",
+              flush=True)
+
+
 def profile_notebook03():
     """Wall-clock time of the expensive steps of notebook 03 in full mode, in its order."""
     from nlos_repro.config import PAPER
@@ -138,23 +203,46 @@ def profile_notebook03():
     cfg = SectionV()
     design = tr.TrackingDesign(common_gain=True)
     n_mc, seed = 200, 20210
-    times = {}
+    times, cpus, before = {}, {}, {}
 
-    def timed(label, fn):
-        t0 = time.perf_counter()
+    def cpu_now():   # this process and its finished children (SDPA runs in a subprocess)
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
+    def timed(label, fn, store=times):
+        t0, c0 = time.perf_counter(), cpu_now()
         out = fn()
-        times[label] = time.perf_counter() - t0
-        print(f"{label}: {times[label]:.1f} s", flush=True)
+        store[label] = time.perf_counter() - t0
+        cpus[label] = cpu_now() - c0
+        print(f"{label}: {store[label]:.1f} s wall, {cpus[label]:.1f} s CPU (load {os.getloadavg()[0]:.1f})", flush=True)
         return out
 
     cases = [(c, k, r, f) for c, k in (("scaled x0.95", cfg), ("paper (sum b = 1)", PAPER)) for r in ("one", "all")
              for f in (0.0, 1e-2)]
-    timed("3.2 Step 1 as stated (8 cases, 2 solvers, certificates)", lambda: tr.as_stated_table(cases))
+    step2_cases = [("scaled x0.95", cfg, design), ("paper (sum b = 1)", PAPER, design)]
+    # the as-stated demonstrations as notebook 03 runs them, and as it ran them before (every solver on every
+    # case, the solver's certificate always, per case): outcomes must agree; the "before" rows are not in the total
+    s1_new = timed("3.2 Step 1 as stated (8 cases; CLARABEL on the one-rule cases; shared certificate)",
+                   lambda: tr.as_stated_table(cases))
+    s1_old = timed("3.2 Step 1 as stated, before (8 cases, 2 solvers each, certificate per case)",
+                   lambda: tr.as_stated_table(cases, corroboration_rules=("one", "all"), share_certificates=False),
+                   store=before)
+    s2_new = timed("3.3 Step 2 as printed (2 cases; SCS on the paper's coefficients; solver certificate if needed)",
+                   lambda: tr.as_stated_step2_table(step2_cases, corroboration_cases=("paper (sum b = 1)",)))
+    s2_old = timed("3.3 Step 2 as printed, before (2 cases, 2 solvers, solver certificate always)",
+                   lambda: tr.as_stated_step2_table(step2_cases, solver_certificate_always=True), store=before)
+    for what, new, old in (("Step 1", s1_new, s1_old), ("Step 2", s2_new, s2_old)):
+        same = [a["outcome"].split(":")[0] == b["outcome"].split(":")[0] for a, b in zip(new, old)]
+        print(f"{what} as stated: outcome (first clause) unchanged in {sum(same)} of {len(same)} cases")
+        for a, b in zip(new, old):   # what the runs left out said before
+            gone = {k: b[k] for k in b if (k.startswith("status ") or k == "solver certificate")
+                    and str(a.get(k, "")).startswith("not run") and not str(b[k]).startswith("not run")}
+            if gone:
+                case = ", ".join(str(a[k]) for k in ("coefficients", "rules", "W1 floor") if k in a)
+                print(f"  {case}: now not run; before: " + "; ".join(f"{k} = {str(v)[:90]}" for k, v in gone.items()))
     ctrl = timed("3.3 main design", lambda: tr.design_tracking(cfg, design))
     ctrl_ns = timed("3.3 design without smoothing", lambda: tr.design_tracking(cfg, design, smoothing=False))
     timed("3.3 frozen-loop H-inf norms", lambda: tr.frozen_loop_hinf_norms(ctrl))
-    timed("3.3 Step 2 as printed (2 cases, 2 solvers, certificates)",
-          lambda: tr.as_stated_step2_table([("scaled x0.95", cfg, design), ("paper (sum b = 1)", PAPER, design)]))
     plan = tr.reference_plan(cfg, design)
     timed("3.3 operating-range grids", lambda: (tr.operating_range_check(ctrl, turns=[0.0, -0.021], speeds=[0.4, 0.84, 1.4]),
                                                  tr.operating_range_check(ctrl, turns=[0.0, -0.021], speeds=[0.4, 0.84, 1.4],
@@ -188,9 +276,12 @@ def profile_notebook03():
         ctrl.certificate(grid=dict(headings=np.deg2rad(np.arange(0.0, 360.0, 5.0)), turns=[-0.021], speeds=[0.84])),
         sector.certificate(grid=dict(headings=np.deg2rad(np.arange(0.0, 360.0, 5.0)), turns=[-0.021], speeds=[0.84]))))
     total = sum(times.values())
-    print(f"total {total:.1f} s")
+    print(f"total {total:.1f} s wall, {sum(cpus[k] for k in times):.1f} s CPU")
     for k, v in sorted(times.items(), key=lambda kv: -kv[1]):
-        print(f"  {100 * v / total:5.1f} %  {k}")
+        print(f"  {100 * v / total:5.1f} %  {k}: {v:.1f} s wall, {cpus[k]:.1f} s CPU")
+    for (k_new, k_old) in zip([k for k in times if "as stated" in k or "as printed" in k], before):
+        print(f"  before/after: {k_old}: {before[k_old]:.1f} s wall, {cpus[k_old]:.1f} s CPU -> now "
+              f"{times[k_new]:.1f} s wall, {cpus[k_new]:.1f} s CPU (x{cpus[k_old] / max(cpus[k_new], 1e-9):.1f} in CPU)")
     print("load average at end: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

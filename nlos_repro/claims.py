@@ -207,8 +207,8 @@ def theorem1_claim(as_stated, rho, *, blocking_mode="", variant_label="coefficie
                  f"as stated: infeasible; scaled 0.95: rho* = {rho:.4g}", page, cell_tag)
 
 
-def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, running=None, page="03_tracking_control",
-                   cell_tag="claims"):
+def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, running=None, robust=None, bound=None,
+                   page="03_tracking_control", cell_tag="claims"):
     """Theorem 2's rho* = 0.8: no finite Step 1 solution as printed; our well-posed variant's rho*.
 
     ``range_check`` (:func:`nlos_repro.tracking.operating_range_check` with the exact
@@ -221,6 +221,14 @@ def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, runnin
     (:func:`nlos_repro.tracking.running_loop_point_check`, :func:`nlos_repro.tracking.running_loop_certificate`,
     the RMS of the T-S output's fitting residual along the run, ns): what the certificate says about the
     TDOA output and the observer's premises at the estimate.
+    ``robust`` is the summary of the robust redesign for the loop that runs
+    (:func:`nlos_repro.tracking.robust_loop.robust_loop_sweep`): ``{"rows": [...], "d_star": smallest feasible
+    d_min or None, "rho", "gain_sq", "points_failed", "n_points", "cells_passing", "cells_in_domain", "radius",
+    "nominal_min_distance_m"}``; it adds a reading and says on which domain the certificate covers that loop.
+    ``bound`` is the list of :class:`nlos_repro.tracking.bound.BoundRow` of the covering design variants
+    (:func:`nlos_repro.tracking.bound_table`), the first being the sector design with Step 1's P1 and the
+    triangle; the note says which relaxation buys what and how far the quoted rho* is from the worst-case
+    gain of the loop that runs.
     """
     variant = Reading("robot-frame tracking error variant, interpolated rules (notebook 3)", rho, None,
                       "(43) verified on every rule block")
@@ -243,6 +251,15 @@ def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, runnin
         verdict = verdict.with_note(
             f"with the exact sector construction ({what}) rho* = {s_rho:.4g} and the grid check "
             + ("passes" if s_rc.covered else "FAILS") + f" (worst relative {s_rc.report.worst_rel:.2g})")
+    if bound:
+        best = min((r for r in bound if r.covers), key=lambda r: r.rho)
+        verdict = verdict.with_note(
+            f"the covering design quoted is '{best.name}': rho* = {best.rho:.4g} against a worst-case gain of "
+            f"{best.running_gain:.4g} for the loop that runs along its own nominal run (ratio {best.ratio:.2f}, "
+            + ("within" if best.ratio <= 2 else "not within") + " a factor 2); relaxations measured against the sector "
+            f"design with Step 1's P1 and the heading triangle (rho* = {bound[0].rho:.4g}, ratio {bound[0].ratio:.2f}): "
+            + "; ".join(f"{r.name}: rho* = {r.rho:.4g}, ratio {r.ratio:.2f}" for r in bound[1:])
+            + " (one common quadratic Lyapunov function in every variant; a parameter-dependent one was not tried)")
     if running is not None:
         pts, cert, res_rms = running
         verdict = verdict.with_note(
@@ -255,6 +272,30 @@ def theorem2_claim(rho, *, as_stated_note, range_check=None, sector=None, runnin
                "for every rho, or need a larger rho)")
             + "; the T-S output's fitting "
             f"residual, which the linearization counts as TDOA noise, has RMS {res_rms:.3g} ns along the run")
+    if robust is not None:
+        tried = ", ".join(f"{r['d_min']:g} m {'feasible' if r['feasible'] else 'infeasible'}" for r in robust["rows"])
+        if robust.get("d_star") is None:
+            verdict = verdict.with_note(
+                "a robust Step 2 for the loop that runs (TDOA Jacobian as the T-S output plus a norm-bounded deviation, "
+                f"observer premises at any estimate; pose-only observer) has no verified solution on any domain tried ({tried})")
+        else:
+            readings.append(Reading(f"robust redesign for the loop that runs (pose-only observer), domain min_k ||p - r_k|| >= "
+                                    f"{robust['d_star']:g} m", robust["rho"], None,
+                                    "(43) for the TDOA output and premises at any estimate, S-procedure, verified"))
+            tail = (f"the nominal run stays {robust['nominal_min_distance_m']:.1f} m from every receiver, inside the "
+                    "certified domain" if robust["nominal_min_distance_m"] >= robust["d_star"] else
+                    f"the nominal run comes within {robust['nominal_min_distance_m']:.1f} m of a receiver, outside the "
+                    "certified domain")
+            verdict = verdict.with_note(
+                f"a robust Step 2 (TDOA Jacobian = T-S output + deviation of norm <= delta(d_min), observer premises at "
+                f"any estimate), solved on the pose-only observer (3 states; the 23-state loop of (26) is not redesigned "
+                f"here), certifies the loop that runs on min_k ||p - r_k|| >= {robust['d_star']:g} m with rho = "
+                f"{robust['rho']:.4g} (worst-case gain of that loop along its nominal run {robust['gain_sq']:.4g}; "
+                f"(43) fails at {robust['points_failed']} of {robust['n_points']} random points of the domain; cell-vertex "
+                f"check: {robust['cells_passing']} of {robust['cells_in_domain']} cells meeting the domain pass); domains "
+                f"tried: {tried} (where delta >= min_j sigma_min(J_j) = {robust['radius']:.3g} the deviation ball holds an "
+                "output that does not see a position direction, so no certificate of this form exists; the bound is "
+                f"conservative there, not the loop); {tail}")
     return Claim(claim("theorem2_rho"), verdict, tuple(readings),
                  f"as stated: no finite Step 1 solution; variant rho* = {rho:.4g}", page, cell_tag)
 

@@ -68,22 +68,33 @@ Modules
     The worst-case energy gain of the linearized closed loop along a run, against rho*.
 :mod:`~nlos_repro.tracking.running_loop`
     The loop that runs (TDOA output, premises at the estimate) and its vertex certificate over cells.
+:mod:`~nlos_repro.tracking.robust_loop`
+    A robust Step 2 whose certificate covers the loop that runs on a domain min_k ||p - r_k|| >= d_min.
+:mod:`~nlos_repro.tracking.fuzziness`
+    How fuzzy the controller is (rule gains, memberships) and how much (49) leaves open.
+:mod:`~nlos_repro.tracking.bound`
+    How tight rho* is for the covering (sector) designs: variants against the gain of the loop that runs.
 
 The public names of all of them are available from this package.
 """
 
 
-from . import as_stated, bias_estimation, design, error_model, gain, observer, running_loop, settings, simulate
+from . import (as_stated, bias_estimation, bound, design, error_model, fuzziness, gain, observer, robust_loop,
+               running_loop, settings, simulate)
 from .as_stated import *  # noqa: F401,F403
 from .bias_estimation import *  # noqa: F401,F403
+from .bound import *  # noqa: F401,F403
 from .design import *  # noqa: F401,F403
 from .error_model import *  # noqa: F401,F403
+from .fuzziness import *  # noqa: F401,F403
 from .gain import *  # noqa: F401,F403
 from .observer import *  # noqa: F401,F403
+from .robust_loop import *  # noqa: F401,F403
 from .running_loop import *  # noqa: F401,F403
 from .settings import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 
 #: The union of the modules' public names (each module's ``__all__``).
 __all__ = [name for module in (settings, error_model, observer, design, gain, as_stated, simulate,
-                                                 bias_estimation, running_loop) for name in module.__all__]
+                                                 bias_estimation, running_loop, robust_loop, bound, fuzziness)
+           for name in module.__all__]

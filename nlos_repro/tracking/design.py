@@ -9,23 +9,24 @@ checks (43) on every combination with :func:`nlos_repro.lmi.theorem2.verify_theo
 W = Q_bar + F^T R F) for a check with numpy alone; :func:`operating_range_check` checks (43)
 with the designed P, K, L at the exact linearization between and beyond the rule points (a
 diagnostic); :func:`gain_spread` measures how different the rule gains and memberships are, and
-:func:`step1_gain_freedom` how different (49) lets them be; :func:`step2_inputs` gives Step 2's inputs
+(:mod:`~nlos_repro.tracking.fuzziness`: how fuzzy the controller is); :func:`step2_inputs` gives Step 2's inputs
 exactly as the design passes them (for the as-stated diagnostics).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from repro_core.config import require_generator
 from repro_core.linsys import VerificationReport, block_report, group_identical, hinf_norm_squared, symmetrize
 
 from ..config import SectionV
 from ..fuzzy import TSModel, build_ts_model, sector_heading_model
+from ..lmi.step2_joint import design_step2_joint
 from ..lmi.theorem2 import (ClosedLoop, Step1Result, Step2Result, design_step1, design_step2, theorem2_block,
                             verify_theorem2)
 from ..lmi.verify import LMIVerificationError
@@ -40,14 +41,11 @@ __all__ = [
     "OperatingRangeCheck",
     "closed_loop_combinations",
     "operating_range_check",
-    "gain_spread",
     "design_tracking",
     "verify_design",
     "frozen_loop_hinf_norms",
     "loop_matrices",
-    "step1_rule_gains",
     "step2_inputs",
-    "step1_gain_freedom",
     "check_certificate_blocks",
 ]
 
@@ -78,6 +76,7 @@ class TrackingController:
     verification: VerificationReport = field(repr=False, default=None)
     design_time: float = 0.0
     verify_time: float = 0.0
+    design_cpu: float = 0.0    # CPU seconds of the design, this process and the solver's subprocesses
 
     @property
     def P_bar(self) -> np.ndarray:
@@ -251,6 +250,9 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
                     smoothing=True, solver=None, verify=True) -> TrackingController:
     """Two-step design of the variant (Step 1 (49) on the error model, Step 2 (53)-(55)).
 
+    With ``design.step2_p1 == "free"`` Step 2 treats P1 as an unknown too
+    (:func:`nlos_repro.lmi.step2_joint.design_step2_joint`); the gains K stay Step 1's.
+
     Parameters
     ----------
     cfg : SectionV
@@ -268,7 +270,7 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
     """
     design = TrackingDesign() if design is None else design
     ts = _design_ts(cfg, design, ts)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_seconds()
     prob = _step2_problem(cfg, design, ts, smoothing, solver)
     proto, ctrl_list, obs_list, obs = prob["proto"], prob["ctrl"], prob["obs"], prob["observer"]
     s1, Q1, Q2, R, A_r, B_r = proto.step1, proto.Q1, proto.Q2, proto.R, proto.A_r, proto.B_r
@@ -278,12 +280,23 @@ def design_tracking(cfg: SectionV, design: TrackingDesign | None = None, *, ts: 
         rep = verify_design(dataclasses.replace(proto, L=Lr, P2=P2, P3=P3, rho=rho), all_pairs=False)
         return rep.passed, rep.message, rep
 
-    s2 = design_step2(ctrl_list, obs_list, s1.P1, Q1, Q2, R, A_r, B_r, method=design.step2_method,
-                      n_obs_gains=obs.n_groups, solver=design.step2_solver if solver is None else solver,
-                      accept=accept if verify else None)
+    if design.step2_p1 == "free":
+        def accept_joint(P1, L_list, P2, P3, rho):
+            Lr = np.stack([L_list[g] for g in obs.gain_group])
+            rep = verify_design(dataclasses.replace(proto, P1=P1, L=Lr, P2=P2, P3=P3, rho=rho), all_pairs=False)
+            return rep.passed, rep.message, rep
+        s2 = design_step2_joint(ctrl_list, obs_list, Q1, Q2, R, A_r, B_r, n_obs_gains=obs.n_groups, accept=accept_joint
+                                if verify else None, solver=design.step2_solver if solver is None else solver)
+        P1 = s2.P1
+    else:
+        s2 = design_step2(ctrl_list, obs_list, s1.P1, Q1, Q2, R, A_r, B_r, method=design.step2_method,
+                          n_obs_gains=obs.n_groups, solver=design.step2_solver if solver is None else solver,
+                          accept=accept if verify else None)
+        P1 = s1.P1
     L = np.stack([s2.L[g] for g in obs.gain_group])
     t_design = time.perf_counter() - t0
-    ctrl = dataclasses.replace(proto, L=L, P2=s2.P2, P3=s2.P3, rho=s2.rho, step2=s2, design_time=t_design)
+    ctrl = dataclasses.replace(proto, P1=P1, L=L, P2=s2.P2, P3=s2.P3, rho=s2.rho, step2=s2, design_time=t_design,
+                               design_cpu=_cpu_seconds() - c0)
     if verify:
         t1 = time.perf_counter()
         rep = verify_design(ctrl)
@@ -315,9 +328,16 @@ def step2_inputs(cfg: SectionV, design: TrackingDesign | None = None, *, ts: TSM
 def _design_ts(cfg, design, ts):
     if not isinstance(design, TrackingDesign):
         raise TypeError(f"design: expected a TrackingDesign, got {type(design).__name__}")
-    ts = build_ts_model(cfg) if ts is None else ts
+    if ts is None:
+        if design.construction == "sector" and len(cfg.theta_points_deg) != design.heading_vertices:
+            k = design.heading_vertices
+            cfg = dataclasses.replace(cfg, theta_points_deg=tuple(90.0 + 360.0 * i / k for i in range(k)))
+        ts = build_ts_model(cfg)
     if design.construction == "sector" and ts.heading_vertices is None:
         ts = sector_heading_model(ts)
+    if design.construction == "sector" and ts.heading_vertices.shape[0] != design.heading_vertices:
+        raise ValueError(f"ts: has {ts.heading_vertices.shape[0]} heading vertices, design.heading_vertices = "
+                         f"{design.heading_vertices}")
     elif design.construction == "interpolation" and ts.heading_vertices is not None:
         raise ValueError("ts: has sector heading vertices, but design.construction is 'interpolation'")
     return ts
@@ -371,71 +391,6 @@ def _step2_problem(cfg, design, ts, smoothing, solver):
     return {"proto": proto, "ctrl": ctrl_list, "obs": obs_list, "observer": obs}
 
 
-def step1_rule_gains(design: TrackingDesign, *, solver=None):
-    """Step 1 (49) on the controller rules with one gain per rule (no common-gain restriction).
-
-    The evidence for :attr:`TrackingDesign.common_gain`: Step 1 depends only on the error model
-    (A_k, B_k, Q1, R), so this is the Step 1 of any design with these rules; if its rule gains
-    come out equal, a common gain loses nothing.
-
-    Returns
-    -------
-    Step1Result
-        ``K`` one gain per controller rule, ``min_eig_W1``.
-    """
-    _, A_e, B_e = controller_rules(design)
-    Kc = A_e.shape[0]
-    return design_step1(list(A_e), list(B_e), design.q1 * np.eye(3), design.r * np.eye(2),
-                        [(k, l) for k in range(Kc) for l in range(Kc)], n_gains=Kc, lam=design.step1_decay,
-                        objective="max_min_eig", solver=solver, strict=True, rtol=design.verify_rtol)
-
-
-def step1_gain_freedom(design: TrackingDesign, rng: np.random.Generator, *, fraction=0.9, n_directions=4,
-                       solver=None) -> dict:
-    """How different the rule gains of valid Step 1 (49) points may be: the fuzziness (49) leaves open.
-
-    With every pair (k, l) of (49) imposed, each K_l must satisfy the block of every model k, so
-    (49) by itself never asks the gains to differ; which point a solver returns is set by the
-    objective. This measures the freedom: over the points of (49) (one gain per rule) with
-    ``lambda_min(W1) >= fraction`` times the optimum of :func:`step1_rule_gains`, it maximizes
-    random linear functionals of ``Y_1 - Y_2`` (``n_directions`` of them) and reports the spread
-    max ||K_k - K_l|| / max ||K_k|| of each point found (every point checked on (46)).
-
-    Returns
-    -------
-    dict
-        ``optimum_min_eig_W1``, ``fraction``, ``spreads`` (one per direction), ``max_spread``,
-        ``optimum_spread`` (the spread at the max-min-eig optimum).
-    """
-    require_generator(rng)
-    if not (0 < fraction < 1):
-        raise ValueError(f"fraction: must lie in (0, 1), got {fraction!r}")
-    if int(n_directions) != n_directions or n_directions < 1:
-        raise ValueError(f"n_directions: must be a positive integer, got {n_directions!r}")
-    _, A_e, B_e = controller_rules(design)
-    Kc = A_e.shape[0]
-    if Kc < 2:
-        raise ValueError("design: needs at least two controller rules to compare gains")
-    best = step1_rule_gains(design, solver=solver)
-    pairs = [(k, l) for k in range(Kc) for l in range(Kc)]
-
-    def spread(K):
-        ref = max(np.linalg.norm(k, 2) for k in K)
-        return max(np.linalg.norm(a - b, 2) for a in K for b in K) / ref
-
-    out = []
-    for _ in range(int(n_directions)):
-        D = np.zeros((Kc, 2, 3))
-        d = rng.standard_normal((2, 3))
-        D[0], D[1] = d, -d
-        res = design_step1(list(A_e), list(B_e), design.q1 * np.eye(3), design.r * np.eye(2), pairs, n_gains=Kc,
-                           lam=design.step1_decay, objective="direction", direction=D,
-                           t_min=fraction * best.min_eig_W1, solver=solver, strict=True, rtol=design.verify_rtol)
-        out.append(float(spread(res.K)))
-    return {"optimum_min_eig_W1": float(best.min_eig_W1), "fraction": float(fraction), "spreads": out,
-            "max_spread": float(max(out)), "optimum_spread": float(spread(best.K))}
-
-
 def frozen_loop_hinf_norms(ctrl: TrackingController, loops=None) -> dict:
     """Squared H-infinity norm of every distinct frozen rule combination of (41), by python-control.
 
@@ -474,7 +429,20 @@ def verify_design(ctrl: TrackingController, *, K=None, L=None, rho=None, P=None,
         c = dataclasses.replace(ctrl, K=ctrl.K if K is None else np.asarray(K, float), L=ctrl.L if L is None else np.asarray(L, float))
     loops = closed_loop_combinations(c, all_pairs=all_pairs)
     Ps = (c.P1, c.P2, c.P3) if P is None else P
-    return verify_theorem2(loops, Ps, c.Q_bar, c.R, c.rho if rho is None else rho, rtol=c.design.verify_rtol)
+    # identical combinations (the same A, H, F bytes) give identical blocks: eigenvalues once per distinct one
+    first, index = {}, []
+    for b, lp in enumerate(loops):
+        index.append(first.setdefault(lp.A.tobytes() + lp.H.tobytes() + lp.F.tobytes(), b))
+    uniq = sorted(set(index))
+    rep = verify_theorem2([loops[b] for b in uniq], Ps, c.Q_bar, c.R, c.rho if rho is None else rho,
+                          rtol=c.design.verify_rtol)
+    if len(uniq) == len(loops):
+        return rep
+    pos = {b: u for u, b in enumerate(uniq)}
+    lam = np.asarray(rep.block_max_eig, float).ravel()[[pos[b] for b in index]]
+    return dataclasses.replace(rep, n_blocks=len(loops), block_max_eig=lam, worst_index=uniq[rep.worst_index],
+                               message=rep.message.replace(f"{len(uniq)} blocks of", f"{len(loops)} blocks "
+                                                           f"({len(uniq)} distinct) of", 1))
 
 
 # ----------------------------------------------------------------------------- beyond the rule points
@@ -729,45 +697,6 @@ def operating_range_check(ctrl: TrackingController, *, headings=None, turns=None
     return OperatingRangeCheck(headings, turns, speeds, rel, lam_w, rep, max(self_rel))
 
 
-def gain_spread(ctrl: TrackingController, beta=None, *, K=None) -> dict:
-    """How fuzzy the controller and the observer are: spread of the rule gains and of the memberships.
-
-    Parameters
-    ----------
-    ctrl : TrackingController
-    beta : array_like (T, K), optional
-        Controller memberships along a run (e.g. ``reference_plan(cfg, design).beta``).
-    K : array_like (K, 2, 3), optional
-        Rule gains to measure instead of ``ctrl.K`` (e.g. those of :func:`step1_rule_gains`
-        when ``ctrl`` was designed with a common gain).
-
-    Returns
-    -------
-    dict
-        ``controller_gain_spread`` = max_{k,l} ||K_k - K_l||_2 / max_k ||K_k||_2;
-        ``observer_gain_spread`` the same over the heading groups' L_g; with ``beta``:
-        ``membership_min``, ``membership_max`` (per rule), ``membership_spread`` (largest
-        max - min over rules) and ``effective_gain_spread`` = max_{t,t'} ||K(t) - K(t')|| /
-        max_k ||K_k|| with K(t) = sum_l beta_l(t) K_l.
-    """
-    def spread(G):
-        G = np.asarray(G, float)
-        ref = max(np.linalg.norm(g, 2) for g in G)
-        return max(np.linalg.norm(a - b, 2) for a in G for b in G) / ref
-
-    obs = ctrl.observer
-    Ks = ctrl.K if K is None else np.asarray(K, float)
-    if Ks.shape != ctrl.K.shape:
-        raise ValueError(f"K: expected shape {ctrl.K.shape}, got {Ks.shape}")
-    groups = [int(np.flatnonzero(obs.gain_group == g)[0]) for g in range(obs.n_groups)]
-    out = {"controller_gain_spread": float(spread(Ks)), "observer_gain_spread": float(spread(ctrl.L[groups])),
-           "n_controller_rules": int(Ks.shape[0]), "n_observer_gains": len(groups),
-           "controller_gain_norm": float(max(np.linalg.norm(k, 2) for k in Ks))}
-    if beta is not None:
-        beta = np.asarray(beta, float)
-        Kt = np.einsum("tk,kmn->tmn", beta, Ks)
-        diff = np.linalg.norm(Kt[:, None] - Kt[None, :], 2, axis=(-2, -1))
-        out.update({"membership_min": beta.min(axis=0), "membership_max": beta.max(axis=0),
-                    "membership_spread": float((beta.max(axis=0) - beta.min(axis=0)).max()),
-                    "effective_gain_spread": float(diff.max() / out["controller_gain_norm"])})
-    return out
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished children (the SDPA subprocesses)."""
+    return sum(os.times()[:4])

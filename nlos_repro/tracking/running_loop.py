@@ -37,7 +37,10 @@ is split in four, down to ``min_cell``); a common P_bar needs the condition only
 the current step, so passing cells certify their union. :func:`running_loop_certificate` does this
 with the design's P_bar and returns, per cell, the smallest rho for which its blocks pass (a block
 whose state part A^T P A - P + W is not negative definite fails for every rho) and the domain
-``min_k ||p - r_k|| >= d_min`` that the passing cells cover.
+``min_k ||p - r_k|| >= d_min`` that the passing cells cover. With ``premises="independent"`` the blocks take
+every pair (plant heading vertex, observer heading vertex), which covers the observer's premises at any
+estimate (the matrices are multi-affine in the two heading memberships); ``"shared"`` is (39)'s assumption.
+A Step 2 designed for this loop is :mod:`nlos_repro.tracking.robust_loop`.
 """
 
 from __future__ import annotations
@@ -260,7 +263,7 @@ class RunningLoopCertificate:
 
 
 def running_loop_certificate(ctrl: TrackingController, cfg, *, cell=25.0, min_cell=3.125, rho_factor=1.0,
-                             excluded_radius=2.0) -> RunningLoopCertificate:
+                             excluded_radius=2.0, premises="shared") -> RunningLoopCertificate:
     """(43) with the design's P_bar for the loop that runs, by vertex blocks over cells of the room.
 
     Parameters
@@ -276,11 +279,17 @@ def running_loop_certificate(ctrl: TrackingController, cfg, *, cell=25.0, min_ce
         rho of the certificate = ``rho_factor * ctrl.rho``.
     excluded_radius : float
         Cells whose centre is within this distance of a receiver are not checked (J is 0/0 there).
+    premises : {"shared", "independent"}
+        "shared": the observer's heading vertex is the plant's (the estimate's premises equal the true
+        ones, as (39) assumes); "independent": every pair (plant heading vertex, observer heading vertex),
+        which covers the observer's premises at any estimate exactly (3 times the blocks).
 
     Returns
     -------
     RunningLoopCertificate
     """
+    if premises not in ("shared", "independent"):
+        raise ValueError(f"premises: must be 'shared' or 'independent', got {premises!r}")
     if ctrl.design.construction != "sector":
         raise ValueError("ctrl: the vertex certificate needs the sector construction (design.construction='sector')")
     if not (np.isfinite(rho_factor) and rho_factor >= 1):
@@ -291,7 +300,7 @@ def running_loop_certificate(ctrl: TrackingController, cfg, *, cell=25.0, min_ce
     nx, ny = (room[1] - room[0]) / cell, (room[3] - room[2]) / cell
     if abs(nx - round(nx)) > 1e-9 or abs(ny - round(ny)) > 1e-9:
         raise ValueError(f"cell: the room {tuple(room)} is not a whole number of {cell:g} m cells")
-    base = _vertex_base(ctrl)
+    base = _vertex_base(ctrl, premises)
     rho_cert = float(rho_factor * ctrl.rho)
     rec = cfg.receivers_array
     todo = [(room[0] + i * cell, room[0] + (i + 1) * cell, room[2] + j * cell, room[2] + (j + 1) * cell)
@@ -409,9 +418,10 @@ def _assemble(ctrl, A_e, B_e, Kb, Gam, Sig, A_oL, H_oL, Hv, n, nv, v0, ClosedLoo
     return ClosedLoop(A, H, F, label)
 
 
-def _vertex_base(ctrl):
-    """Per (controller vertex k, heading vertex g): A, H, F of the loop with the TDOA-position part of the output left out, and L_g E
-    (the gain on the TDOA rows), for :func:`_cell_rho`."""
+def _vertex_base(ctrl, premises="shared"):
+    """Per (controller vertex k, heading vertex g[, observer heading vertex h]): A, H, F of the loop with the TDOA-position
+    part of the output left out, and L_h E (the gain on the TDOA rows), for :func:`_cell_rho`. With ``premises="shared"``
+    h = g (labels (k, g)); with ``"independent"`` every h (labels (k, g, h))."""
     from ..lmi.theorem2 import ClosedLoop
 
     obs, design = ctrl.observer, ctrl.design
@@ -429,21 +439,23 @@ def _vertex_base(ctrl):
     C0[:3, ps.start : ps.start + 2] = 0.0
     A, H, F, LE, labels = [], [], [], [], []
     for k in range(cv.shape[0]):
-        for g, gi in enumerate(groups):
+        for g in range(len(groups)):
             Gam = np.zeros((3, n))
             Gam[:, ps] = vertex_coupling_matrix(*hv[g])
-            Lg = ctrl.L[gi]
-            A_o = obs.A[gi].copy()
-            # D = dd_r dB/dtheta at the vertex: bilinear in (dd_r, cos, sin), so the vertex values combine exactly
-            A_o[ps.start : ps.start + 2, ps.start + 2] += cv[k, 0] * np.array([-hv[g][1], hv[g][0]])
-            lp = _assemble(ctrl, ctrl.A_e[k], ctrl.B_e[k], ctrl.K[k], Gam, Sig, A_o - Lg @ C0,
-                           obs.H - Lg @ obs.N, vertex_disturbance_matrix(*hv[g], *cv[k, 1:]), n, nv, v0,
-                           ClosedLoop, (k, g))
-            A.append(lp.A)
-            H.append(lp.H)
-            F.append(lp.F)
-            LE.append(Lg[:, :3])
-            labels.append((k, g))
+            for h in ([g] if premises == "shared" else range(len(groups))):
+                gi = groups[h]
+                Lg = ctrl.L[gi]
+                A_o = obs.A[gi].copy()
+                # D = dd_r dB/dtheta at the observer's vertex: bilinear in (dd_r, cos, sin), so the vertex values combine
+                A_o[ps.start : ps.start + 2, ps.start + 2] += cv[k, 0] * np.array([-hv[h][1], hv[h][0]])
+                lp = _assemble(ctrl, ctrl.A_e[k], ctrl.B_e[k], ctrl.K[k], Gam, Sig, A_o - Lg @ C0,
+                               obs.H - Lg @ obs.N, vertex_disturbance_matrix(*hv[g], *cv[k, 1:]), n, nv, v0,
+                               ClosedLoop, (k, g) if premises == "shared" else (k, g, h))
+                A.append(lp.A)
+                H.append(lp.H)
+                F.append(lp.F)
+                LE.append(Lg[:, :3])
+                labels.append(lp.label)
     return {"A": np.stack(A), "H": np.stack(H), "F": np.stack(F), "LE": np.stack(LE), "ps": ps, "labels": labels}
 
 

@@ -81,6 +81,17 @@ class TrackingDesign:
         Beyond the paper: factor on the smoothing models' drive (the RMS of the extrapolation
         errors f~, s~) in the extended Kalman filter on (26) that serves as the reference
         estimator of the biases (:func:`nlos_repro.tracking.kalman_bias_estimates`).
+    heading_vertices : int
+        Number of vertices of the polygon circumscribed about the unit circle that the sector
+        construction uses for the heading (>= 3; the vertices lie at radius 1 / cos(pi / k), so
+        more vertices give a smaller hull and more LMI blocks). Sector construction only; for
+        k != the number of heading points of the configuration the T-S model gets k equally
+        spaced heading rules (90 deg + 360 deg i / k).
+    step2_p1 : {"step1", "free"}
+        "step1": Step 2 keeps P1 of Step 1 (the two-step design as printed); "free": Step 2 treats
+        P1 as an unknown too (the gains K stay those of Step 1; the Schur form of (43) stays linear,
+        :mod:`nlos_repro.lmi.step2_joint`), a relaxation that can only lower rho. Requires
+        ``step2_method = "exact"``.
     """
 
     speed_points: tuple = (0.4, 1.4)
@@ -100,6 +111,8 @@ class TrackingDesign:
     turn_range: float = 0.05
     common_gain: bool = False
     bias_ekf_drive_scale: float = 3.0
+    heading_vertices: int = 3
+    step2_p1: str = "step1"
 
     def __post_init__(self):
         for f in fields(self):
@@ -138,6 +151,16 @@ class TrackingDesign:
         if self.construction == "sector" and len(self.speed_points) != 2:
             raise TrackingDesignError("speed_points", "the sector construction takes the speed range as exactly two "
                                       f"points (min, max), got {list(self.speed_points)}")
+        if isinstance(self.heading_vertices, bool) or not isinstance(self.heading_vertices, int) \
+                or not 3 <= self.heading_vertices <= 24:
+            raise TrackingDesignError("heading_vertices", f"must be an integer in 3..24, got {self.heading_vertices!r}")
+        if self.heading_vertices != 3 and self.construction != "sector":
+            raise TrackingDesignError("heading_vertices", "only the sector construction has heading vertices "
+                                      f"(construction = {self.construction!r})")
+        if self.step2_p1 not in ("step1", "free"):
+            raise TrackingDesignError("step2_p1", f"must be 'step1' or 'free', got {self.step2_p1!r}")
+        if self.step2_p1 == "free" and self.step2_method != "exact":
+            raise TrackingDesignError("step2_p1", "P1 can be a Step 2 unknown only with step2_method = 'exact'")
         if not isinstance(self.common_gain, bool):
             raise TrackingDesignError("common_gain", f"must be a bool, got {self.common_gain!r}")
         if not isinstance(self.cancel_actuator_bias, bool):
@@ -228,6 +251,15 @@ class TrackingDesign:
                       "extrapolation errors of episode biases are concentrated at the episode edges, so the "
                       "drive at their RMS is too small for the filter to follow an onset; the notebook "
                       "shows the factors 1, 3 and 10."),
+            Deviation("heading_vertices", "(9), (60)", "3 heading rules",
+                      f"{self.heading_vertices} heading vertices" + (" (circumscribed polygon)" if self.construction == "sector" else ""),
+                      "Sector construction only: the hull of a circumscribed polygon with k vertices reaches radius "
+                      "1/cos(pi/k) (2 for the triangle), which inflates rho*; more vertices cost more LMI blocks "
+                      "(notebook: the bound table)."),
+            Deviation("step2_p1", "(50)-(55)", "P1 of Step 1 kept in Step 2",
+                      "P1 of Step 1" if self.step2_p1 == "step1" else "P1 a Step 2 unknown (gains K of Step 1)",
+                      "With K fixed, (43) in Schur form is linear in P1 as well; Step 1's P1 is one feasible point, "
+                      "so freeing it can only lower rho* (notebook: the bound table)."),
         ]
 
     def to_dict(self) -> dict:
