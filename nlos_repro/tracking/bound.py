@@ -26,8 +26,7 @@ import numpy as np
 from repro_core.config import require_generator
 
 from .design import TrackingController, design_tracking, operating_range_check
-from .gain import GainEstimate, reference_start_pose, worst_case_gain
-from .observer import reference_plan
+from .gain import GainEstimate, worst_case_gain
 from .settings import TrackingDesign
 
 __all__ = ["BoundRow", "bound_variants", "running_loop_gain", "bound_table", "best_covering", "RANGE_GRID"]
@@ -115,16 +114,10 @@ def running_loop_gain(ctrl: TrackingController, cfg, rng: np.random.Generator, *
     -------
     GainEstimate
     """
-    from .running_loop import running_loop_along_run   # noqa: PLC0415 (running_loop imports design)
-    from .simulate import simulate_closed_loop         # noqa: PLC0415
+    from .running_loop import nominal_running_loop   # noqa: PLC0415 (running_loop imports design)
 
     require_generator(rng)
-    plan = reference_plan(cfg, ctrl.design)
-    x0 = reference_start_pose(plan)
-    nominal = simulate_closed_loop(cfg, ctrl, 1, np.random.default_rng(0), noise=False, with_actuator_bias=False,
-                                   with_sensor_bias=False, x0=x0, x0_hat=x0)
-    ps = ctrl.observer.pose_slice
-    loop = running_loop_along_run(ctrl, cfg, nominal.X[0], nominal.X_hat[0][:, ps], plan)
+    _, loop = nominal_running_loop(ctrl, cfg)
     return worst_case_gain(loop, rng, label="all", max_iterations=max_iterations, rtol=rtol)
 
 

@@ -440,10 +440,8 @@ def evaluate_redesign(res: RobustLoopDesign, cfg, rng: np.random.Generator, *, n
     """
     from repro_core.config import require_generator
 
-    from .gain import reference_start_pose, worst_case_gain
-    from .observer import reference_plan
-    from .running_loop import running_loop_along_run, running_loop_certificate, running_loop_point_check
-    from .simulate import simulate_closed_loop
+    from .gain import worst_case_gain
+    from .running_loop import nominal_running_loop, running_loop_certificate, running_loop_point_check
 
     require_generator(rng)
     if not res.feasible or res.controller is None:
@@ -455,12 +453,7 @@ def evaluate_redesign(res: RobustLoopDesign, cfg, rng: np.random.Generator, *, n
     rec = cfg.receivers_array
     reach = np.array([_far_corner_distance(b, rec) for b in cert.cells])
     meets = reach >= res.d_min
-    plan = reference_plan(cfg, c.design)
-    x0 = reference_start_pose(plan)
-    nom = simulate_closed_loop(cfg, c, 1, np.random.default_rng(0), noise=False, with_actuator_bias=False,
-                               with_sensor_bias=False, x0=x0, x0_hat=x0)
-    ps = c.observer.pose_slice
-    loop = running_loop_along_run(c, cfg, nom.X[0], nom.X_hat[0][:, ps], plan)
+    nom, loop = nominal_running_loop(c, cfg)
     gain = worst_case_gain(loop, rng, max_iterations=gain_iterations)
     cd = {k: v for k, v in cert.as_dict().items() if k not in ("cells", "rho_required")}
     cd.update({"n_cells_in_domain": int(meets.sum()), "n_passing_in_domain": int((cert.passed & meets).sum())})

@@ -68,6 +68,7 @@ __all__ = [
     "running_loop_certificate",
     "running_loop_point_check",
     "running_loop_along_run",
+    "nominal_running_loop",
 ]
 
 
@@ -154,6 +155,31 @@ def running_loop_matrices(ctrl: TrackingController, cfg, theta, dth_r, dd_r, pos
     return _assemble(ctrl, A_e, B_e, Kb, Gam, Sig, A_o - L @ C, obs.H - L @ obs.N,
                      disturbance_matrix(theta, dth_r), n, nv, v0, ClosedLoop,
                      (float(theta), float(dth_r), float(dd_r), tuple(map(float, position))))
+
+
+def nominal_running_loop(ctrl: TrackingController, cfg):
+    """The design's noise-free run and the loop that runs along it.
+
+    The run starts on the reference (e(0) = 0, X_hat(0) = X(0)) at the reference's start pose,
+    without noise or biases, so the loop has the zero initial state (42) assumes; the loop is
+    :func:`running_loop_along_run` of that run (true headings and positions, the observer's premises
+    at its estimate).
+
+    Returns
+    -------
+    nominal : the :func:`~nlos_repro.tracking.simulate.simulate_closed_loop` result (one run)
+    loop : :class:`~nlos_repro.tracking.gain.LoopTrajectory`
+    """
+    from .gain import reference_start_pose
+    from .observer import reference_plan
+    from .simulate import simulate_closed_loop
+
+    plan = reference_plan(cfg, ctrl.design)
+    x0 = reference_start_pose(plan)
+    nominal = simulate_closed_loop(cfg, ctrl, 1, np.random.default_rng(0), noise=False, with_actuator_bias=False,
+                                   with_sensor_bias=False, x0=x0, x0_hat=x0)
+    ps = ctrl.observer.pose_slice
+    return nominal, running_loop_along_run(ctrl, cfg, nominal.X[0], nominal.X_hat[0][:, ps], plan)
 
 
 def running_loop_along_run(ctrl: TrackingController, cfg, poses, poses_hat, plan):
