@@ -23,13 +23,24 @@ The workers compute this plan from their collection (they have the fixtures; the
 sees only test ids) and write it to a directory the controller created; the controller's
 scheduler (:func:`pytest_xdist_make_scheduler`, replacing xdist's ``loadgroup`` scheduler, whose
 ``xdist_group`` marks no longer reach the controller under pytest 9.2) reads it and hands out whole
-units. A serial session (no ``-n``) is left exactly as collected.
+units. A serial session (no ``-n``) keeps the collection order, except that the notebooks run first.
+
+A notebook that nbmake executed successfully also becomes the report cache's entry for it
+(:func:`pytest_runtest_call`): the kernel gets the environment a report build gives it (its own
+build directory, the report's matplotlib style, no ``MPLBACKEND``, so figures are drawn inline),
+and the executed notebook and the files it wrote are stored under the key the builder computes
+(:func:`repro_core.cache.plan_keys`; stored only if neither the package code nor the notebook
+changed while it ran, and only if no build holds the cache). The session's quick report
+(``tests/report/conftest.py``) then executes nothing that nbmake ran: in a parallel session the
+notebooks join the quick report's work unit and run first in it.
 """
 
 import json
 import os
 import shutil
 import tempfile
+import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pytest
@@ -89,15 +100,84 @@ def pytest_xdist_make_scheduler(config, log):
 def pytest_collection_modifyitems(config, items):
     plan_dir = os.environ.get(_PLAN_ENV)
     if not (hasattr(config, "workerinput") and plan_dir):
-        return  # serial session, or another xdist mode: the collection order stays as it is
+        if not hasattr(config, "workerinput"):  # serial session: the notebooks first (module docstring)
+            items.sort(key=lambda item: not _is_notebook(item))
+        return  # another xdist mode: the collection order stays as it is
     groups = _fixture_groups(items)
     order = _unit_order(items, groups)
-    items.sort(key=lambda item: order[groups.get(item.nodeid, item.nodeid)])  # stable: a unit keeps its order
+    # stable: a unit keeps its order, with its notebooks (the quick report's unit) first
+    items.sort(key=lambda item: (order[groups.get(item.nodeid, item.nodeid)], not _is_notebook(item)))
     # every worker collects the same tests and so writes the same plan; the controller reads one
     target = Path(plan_dir) / f"units-{config.workerinput['workerid']}.json"
     partial = target.with_suffix(".part")
     partial.write_text(json.dumps(groups, sort_keys=True), encoding="utf-8")
     partial.replace(target)  # atomic: the controller never reads half a plan
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    """Run an nbmake notebook as a report build would, and cache the execution (module docstring)."""
+    if not _is_notebook(item):
+        return (yield)
+    from nbmake.nb_run import NotebookRun
+
+    from repro_core.cache import code_digest, kernel_environment
+
+    path = Path(item.path)
+    before = (code_digest(), path.read_bytes())
+    work = Path(tempfile.mkdtemp(prefix=f"nbmake-{path.stem}-"))
+    (work / "files").mkdir()
+    captured, real_execute = {}, NotebookRun.execute
+
+    def execute(run):
+        captured["started"], clock = datetime.now(UTC), time.perf_counter()
+        captured["result"] = real_execute(run)
+        captured["seconds"] = time.perf_counter() - clock
+        return captured["result"]
+
+    saved = dict(os.environ)
+    os.environ.update(kernel_environment(work / "files"))
+    os.environ.pop("MPLBACKEND", None)
+    NotebookRun.execute = execute
+    try:
+        outcome = yield
+        result = captured.get("result")
+        if result is not None and result.error is None and (code_digest(), path.read_bytes()) == before:
+            _store_execution(path, result.nb, work, before[0], captured)
+        return outcome
+    finally:
+        NotebookRun.execute = real_execute
+        os.environ.clear()
+        os.environ.update(saved)
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _store_execution(path, nb, work, code, captured):
+    """Store an nbmake execution of ``path`` in the report cache, as the builder would (not if a build holds it)."""
+    import nbformat
+
+    from repro_core.cache import CACHE_DIR, Entry, NotebookCache, plan_keys
+    from repro_core.paths import NOTEBOOKS, quick_mode
+
+    if path.resolve().parent != NOTEBOOKS.resolve():
+        return  # not one of the report's notebooks
+    mode = "quick" if quick_mode() else "full"
+    planned = {p.name: (key, needs) for p, key, needs in plan_keys(sorted(NOTEBOOKS.glob("[0-9]*.ipynb")),
+                                                                   code=code, mode=mode)}
+    key, needs = planned.get(path.name, (None, ()))
+    if key is None or needs:
+        return  # a notebook reading another's results runs in the builder, with those results copied in
+    nbformat.write(nb, work / "notebook.ipynb")
+    meta = {"notebook": path.name, "mode": mode, "seconds": round(captured["seconds"], 1),
+            "executed_at": captured["started"].strftime("%Y-%m-%d %H:%M:%S UTC")}
+    (work / "meta.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+    with NotebookCache(CACHE_DIR).lock(blocking=False) as cache:
+        if cache is not None:
+            cache.store(key, Entry(work))
+
+
+def _is_notebook(item):
+    return bool(getattr(item, "nbmake", False))
 
 
 def _read_plan():
@@ -156,7 +236,12 @@ def _fixture_groups(items):
     # name each component by its widest-scoped fixture key (then alphabetically): the same in every worker
     names = {root: _group_name(min(keys, key=lambda k: (_SHARED_SCOPES.index(k.split("|")[0]), k)))
              for root, keys in members.items()}
-    return {nodeid: names[find(keys[0])] for nodeid, keys in keys_of.items()}
+    groups = {nodeid: names[find(keys[0])] for nodeid, keys in keys_of.items()}
+    report = next((groups[item.nodeid] for item in items if item.nodeid in groups
+                   and {"quick_report", "report_under_test"} & set(getattr(item, "fixturenames", ()))), None)
+    if report is not None:  # the notebooks run first in the quick report's unit: the build reuses them
+        groups.update({item.nodeid: report for item in items if _is_notebook(item)})
+    return groups
 
 
 def _group_name(key):
@@ -177,9 +262,12 @@ def _unit_order(items, groups):
         size[unit] = size.get(unit, 0) + 1
         first_seen.setdefault(unit, position)
         if {"quick_report", "report_under_test"} & set(getattr(item, "fixturenames", ())):
-            seconds[unit] = sum(notebook_seconds.values()) or float("inf")  # the session's quick build
+            known = sum(notebook_seconds.values()) or float("inf")  # the session's quick build
         elif item.path.suffix == ".ipynb":
-            seconds[unit] = notebook_seconds.get(item.path.name, 60.0)
+            known = notebook_seconds.get(item.path.name, 60.0)
+        else:
+            continue
+        seconds[unit] = max(seconds.get(unit, 0.0), known)  # a unit of notebooks and the report: the build's
     ranked = sorted(size, key=lambda unit: (unit not in seconds, -seconds.get(unit, 0.0),
                                             -size[unit], first_seen[unit]))
     return {unit: rank for rank, unit in enumerate(ranked)}

@@ -58,7 +58,6 @@ import contextlib
 import json
 import math
 import os
-import re
 import shutil
 import signal
 import sys
@@ -75,17 +74,11 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
 from tqdm import tqdm
 
-from repro_core.cache import CACHE_DIR, Entry, NotebookCache, code_digest, notebook_key
+from repro_core.cache import CACHE_DIR, Entry, NotebookCache, code_digest, kernel_environment, plan_keys
 from repro_core.config import ConfigError
 from repro_core.paths import BUILD_ENV, NOTEBOOKS, QUICK_ENV, REPORT, REPORT_BUILD, quick_mode
 
-from render import MATPLOTLIBRC, ReportError, write_report  # report/render.py: pages, index, figure style
-
-# Thread variables set to 1 in each kernel unless the environment sets them (as the Makefile
-# does): the matrices are small, and two kernels share the cores.
-BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-READS = re.compile(r"""read_results\(\s*["']([\w-]+)["']""")
-WRITES = re.compile(r"""write_results\(\s*["']([\w-]+)["']""")
+from render import ReportError, write_report  # report/render.py: pages, index
 #: Seconds per notebook of a reference build (quick and full), for the progress estimate of a
 #: first build; the previous build's own timings take precedence once they exist.
 TIMINGS_REFERENCE = REPORT / "timings-reference.json"
@@ -223,27 +216,11 @@ def build(notebooks_dir: Path, output: Path, *, quick=False, timeout=1800, jobs=
 
 def _plan(notebooks, run_mode: str, code: str) -> list[Task]:
     """Order the notebooks so that each follows those it reads results from, and key each
-    (``code``: :func:`repro_core.cache.code_digest`)."""
-    sources = {path.stem: _code(path) for path in notebooks}
-    writer = {name: stem for stem, text in sources.items() for name in WRITES.findall(text)}
-    needs = {stem: sorted({writer[name] for name in READS.findall(text) if writer.get(name, stem) != stem})
-             for stem, text in sources.items()}
-    keys, tasks = {}, []
-    while len(tasks) < len(notebooks):
-        ready = [p for p in notebooks if p.stem not in keys and all(n in keys for n in needs[p.stem])]
-        if not ready:
-            stuck = sorted(stem for stem in sources if stem not in keys)
-            raise NotebookFailed(f"notebooks {stuck} read each other's results in a cycle")
-        for path in ready:
-            upstream = [keys[n] for n in needs[path.stem]]
-            keys[path.stem] = notebook_key(path, code=code, mode=run_mode, upstream=upstream)
-            tasks.append(Task(path, keys[path.stem], tuple(needs[path.stem])))
-    return tasks
-
-
-def _code(path: Path) -> str:
-    """The source of every code cell of a notebook."""
-    return "\n".join(c.source for c in nbformat.read(path, as_version=4).cells if c.cell_type == "code")
+    (``code``: :func:`repro_core.cache.code_digest`; :func:`repro_core.cache.plan_keys`)."""
+    try:
+        return [Task(path, key, needs) for path, key, needs in plan_keys(notebooks, code=code, mode=run_mode)]
+    except ValueError as exc:
+        raise NotebookFailed(str(exc)) from None
 
 
 # ----------------------------------------------------------------------------- execution
@@ -397,11 +374,7 @@ def _merge_files(source: Path, target: Path, *, what: str) -> dict:
 
 def _kernel_env(build_dir: Path) -> dict:
     """Environment of a notebook's kernel: ours, its build directory, single-threaded BLAS by default."""
-    env = {name: "1" for name in BLAS_THREADS}
-    env["MATPLOTLIBRC"] = str(MATPLOTLIBRC)  # the report's one matplotlib style
-    env.update(os.environ)
-    env[BUILD_ENV] = str(build_dir)
-    return env
+    return kernel_environment(build_dir)
 
 
 def _execute(path: Path, timeout: int, build_dir: Path, progress, kernels=None, log=None):

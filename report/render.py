@@ -25,6 +25,7 @@ from nbconvert import HTMLExporter
 from nbconvert.preprocessors import TagRemovePreprocessor
 
 from repro_core import __version__ as CORE_VERSION
+from repro_core.cache import MATPLOTLIBRC as _MATPLOTLIBRC
 from repro_core.paths import REPORT
 from repro_core.results import SchemaError, check_document
 
@@ -54,7 +55,7 @@ class ReportError(RuntimeError):
 
 
 #: The report's one matplotlib style (every kernel gets it through ``MATPLOTLIBRC``).
-MATPLOTLIBRC = REPORT.parent / "repro_core" / "matplotlibrc"
+MATPLOTLIBRC = _MATPLOTLIBRC
 #: Screen pixels per inch of figure at which the pages show every PNG figure.
 DISPLAY_PX_PER_INCH = 96  # the CSS inch: a font of s pt in a figure shows at s CSS pt
 _LAB_CSS = ("index.css", "theme-light.css")

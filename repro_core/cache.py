@@ -33,15 +33,16 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .paths import REPORT, ROOT
+from .paths import BUILD_ENV, REPORT, ROOT
 
-__all__ = ["CACHE_DIR", "HASHED_FILES", "HASHED_PACKAGES", "Entry", "NotebookCache", "code_digest",
-           "file_digests", "notebook_key"]
+__all__ = ["CACHE_DIR", "HASHED_FILES", "HASHED_PACKAGES", "BLAS_THREADS", "MATPLOTLIBRC", "Entry", "NotebookCache",
+           "code_digest", "file_digests", "notebook_key", "plan_keys", "kernel_environment"]
 
 #: Default cache directory of the report builder.
 CACHE_DIR = REPORT / ".cache"
@@ -53,6 +54,13 @@ HASHED_FILES = ("environment.txt",)
 _FORMAT = "2"
 #: Keys every entry's meta.json holds.
 _META_KEYS = ("notebook", "mode", "seconds", "executed_at", "files", "digest")
+#: Thread variables set to 1 in each kernel unless the environment sets them (as the Makefile
+#: does): the matrices are small, and two kernels share the cores.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: The report's one matplotlib style, for every kernel that executes a notebook.
+MATPLOTLIBRC = ROOT / "repro_core" / "matplotlibrc"
+_READS = re.compile(r"""read_results\(\s*["']([\w-]+)["']""")
+_WRITES = re.compile(r"""write_results\(\s*["']([\w-]+)["']""")
 
 
 def code_digest(root: Path = ROOT) -> str:
@@ -85,6 +93,60 @@ def notebook_key(notebook: Path, *, code: str, mode: str, upstream=()) -> str:
     for part in (_FORMAT, mode, code, notebook.name, hashlib.sha256(notebook.read_bytes()).hexdigest(), *sorted(upstream)):
         digest.update(part.encode() + b"\0")
     return digest.hexdigest()
+
+
+def plan_keys(notebooks, *, code: str, mode: str) -> list[tuple[Path, str, tuple[str, ...]]]:
+    """Order notebooks so that each follows those whose results it reads, and key each.
+
+    A notebook that calls ``read_results("x")`` on a file another notebook writes with
+    ``write_results("x", ...)`` comes after it, and that notebook's key enters its own.
+
+    Parameters
+    ----------
+    notebooks : iterable of pathlib.Path
+    code : str
+        :func:`code_digest`.
+    mode : str
+        ``"quick"`` or ``"full"``.
+
+    Returns
+    -------
+    list of (path, key, needs)
+        ``needs``: the stems of the notebooks it reads from.
+
+    Raises
+    ------
+    ValueError
+        If notebooks read each other's results in a cycle.
+    """
+    notebooks = list(notebooks)
+    sources = {path.stem: _code_cells(path) for path in notebooks}
+    writer = {name: stem for stem, text in sources.items() for name in _WRITES.findall(text)}
+    needs = {stem: tuple(sorted({writer[name] for name in _READS.findall(text) if writer.get(name, stem) != stem}))
+             for stem, text in sources.items()}
+    keys, planned = {}, []
+    while len(planned) < len(notebooks):
+        ready = [p for p in notebooks if p.stem not in keys and all(n in keys for n in needs[p.stem])]
+        if not ready:
+            stuck = sorted(stem for stem in sources if stem not in keys)
+            raise ValueError(f"notebooks {stuck} read each other's results in a cycle")
+        for path in ready:
+            keys[path.stem] = notebook_key(path, code=code, mode=mode, upstream=[keys[n] for n in needs[path.stem]])
+            planned.append((path, keys[path.stem], needs[path.stem]))
+    return planned
+
+
+def kernel_environment(build_dir: Path, base=None) -> dict:
+    """Environment of a kernel executing a notebook into ``build_dir``.
+
+    ``base`` (default ``os.environ``) with the build directory, single-threaded BLAS unless
+    ``base`` sets the thread counts, and the report's matplotlib style unless ``base`` names one.
+    """
+    env = {name: "1" for name in BLAS_THREADS}
+    env["MATPLOTLIBRC"] = str(MATPLOTLIBRC)
+    env.update(os.environ if base is None else base)
+    env[BUILD_ENV] = str(build_dir)
+    return env
 
 
 def file_digests(directory: Path, *, exclude=("meta.json",)) -> dict[str, str]:
@@ -214,20 +276,24 @@ class NotebookCache:
         os.replace(tmp, path)
 
     @contextlib.contextmanager
-    def lock(self, on_wait=None):
+    def lock(self, on_wait=None, *, blocking=True):
         """Hold the cache's lock file (``fcntl.flock``) for the duration of a build.
 
         A second build on the same cache waits for the first to finish (both would otherwise
         store, prune and swap at the same time); ``on_wait(holder)`` is called once before
-        waiting, ``holder`` describing the build that holds the lock (its process id). Once the
-        lock is held, half-copied entries (``entries/.tmp-*``) left by a build that was killed
-        are removed: no other build can be writing them.
+        waiting, ``holder`` describing the build that holds the lock (its process id). With
+        ``blocking=False`` it does not wait: the context then yields None instead of the cache.
+        Once the lock is held, half-copied entries (``entries/.tmp-*``) left by a build that was
+        killed are removed: no other build can be writing them.
         """
         self._ensure_root()
         with open(self.root / ".lock", "a+", encoding="utf-8") as handle:
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
+                if not blocking:
+                    yield None
+                    return
                 handle.seek(0)
                 holder = handle.read().strip() or "unknown"
                 if on_wait is not None:
@@ -255,6 +321,13 @@ class NotebookCache:
 
 
 # ----------------------------------------------------------------------------- private
+
+
+def _code_cells(path: Path) -> str:
+    """The source of every code cell of a notebook (read as JSON: no nbformat needed here)."""
+    nb = json.loads(Path(path).read_text(encoding="utf-8"))
+    return "\n".join("".join(c["source"]) if isinstance(c["source"], list) else c["source"]
+                     for c in nb.get("cells", []) if c.get("cell_type") == "code")
 
 
 def _meta_digest(meta: dict) -> str:

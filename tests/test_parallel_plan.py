@@ -68,7 +68,7 @@ def test_the_long_units_come_first(request):
     items = request.session.items
     groups = plan._fixture_groups(items)
     order = plan._unit_order(items, groups)
-    notebooks = [order[item.nodeid] for item in items if item.path.suffix == ".ipynb"]
+    notebooks = [order[groups.get(item.nodeid, item.nodeid)] for item in items if item.path.suffix == ".ipynb"]
     report = [order[groups[item.nodeid]] for item in items
               if _uses(item, "quick_report", "report_under_test")]
     if not notebooks and not report:
@@ -76,7 +76,23 @@ def test_the_long_units_come_first(request):
     known = sorted(set(notebooks + report))
     assert known == list(range(len(known)))  # they hold the first ranks
     if report and notebooks:
-        assert max(report) < min(notebooks)  # the quick report build (every notebook) is the longest
+        assert set(notebooks) == set(report) == {0}  # one unit, the longest: the notebooks, then the build
+
+
+def test_the_notebooks_run_first_in_the_quick_report_unit(request):
+    items = request.session.items
+    report = _items_using(request, "quick_report", "report_under_test")
+    notebooks = [item for item in items if item.path.suffix == ".ipynb"]
+    if not notebooks:
+        pytest.skip("this session collected no notebook")
+    groups = plan._fixture_groups(items)
+    unit = groups[report[0].nodeid]
+    assert {groups.get(item.nodeid) for item in notebooks} == {unit}
+    order = plan._unit_order(items, groups)
+    ranked = sorted(items, key=lambda item: (order[groups.get(item.nodeid, item.nodeid)], not plan._is_notebook(item)))
+    members = [item for item in ranked if groups.get(item.nodeid) == unit]
+    first = members[:len(notebooks)]
+    assert all(plan._is_notebook(item) for item in first)  # the build then finds every notebook cached
 
 
 def test_a_missing_plan_fails_loudly(tmp_path, monkeypatch):
