@@ -31,8 +31,10 @@ build directory, the report's matplotlib style, no ``MPLBACKEND``, so figures ar
 and the executed notebook and the files it wrote are stored under the key the builder computes
 (:func:`repro_core.cache.plan_keys`; stored only if neither the package code nor the notebook
 changed while it ran, and only if no build holds the cache). The session's quick report
-(``tests/report/conftest.py``) then executes nothing that nbmake ran: in a parallel session the
-notebooks join the quick report's work unit and run first in it.
+(``tests/report/conftest.py``) then executes nothing that nbmake ran: the notebooks are the first
+work units (longest first, on both workers), the quick report's unit comes after them and a few
+more large units, and its build first waits for the notebooks this session still runs
+(:func:`wait_for_notebooks`: each nbmake run leaves a marker in the plan directory).
 """
 
 import json
@@ -49,12 +51,15 @@ from repro_core.paths import BUILD_ENV, QUICK_ENV, ROOT
 
 #: Fixtures of wider than function scope that hold no computed state: sharing them is no reason
 #: to run two tests in the same worker.
-STATELESS_FIXTURES = frozenset({"run_builder"})
+STATELESS_FIXTURES = frozenset({"run_builder", "notebooks_done"})
 
 _OWN_BUILD = "NLOS_REPRO_TEST_SESSION_BUILD_DIR"  # the build directory this conftest made (not the user's)
 _PLAN_ENV = "NLOS_REPRO_TEST_PLAN_DIR"  # where the xdist workers write the work units for the controller
 _SHARED_SCOPES = ("session", "package", "module", "class")
 _REFERENCE_TIMINGS = ROOT / "report" / "timings-reference.json"
+#: Work units (the largest groups) handed out between the last notebook and the quick report's unit,
+#: so that the notebooks are done when its build starts.
+_UNITS_BEFORE_REPORT = 4
 
 
 def pytest_configure(config):
@@ -105,8 +110,7 @@ def pytest_collection_modifyitems(config, items):
         return  # another xdist mode: the collection order stays as it is
     groups = _fixture_groups(items)
     order = _unit_order(items, groups)
-    # stable: a unit keeps its order, with its notebooks (the quick report's unit) first
-    items.sort(key=lambda item: (order[groups.get(item.nodeid, item.nodeid)], not _is_notebook(item)))
+    items.sort(key=lambda item: order[groups.get(item.nodeid, item.nodeid)])  # stable: a unit keeps its order
     # every worker collects the same tests and so writes the same plan; the controller reads one
     target = Path(plan_dir) / f"units-{config.workerinput['workerid']}.json"
     partial = target.with_suffix(".part")
@@ -135,6 +139,9 @@ def pytest_runtest_call(item):
         captured["seconds"] = time.perf_counter() - clock
         return captured["result"]
 
+    marker = _notebook_marker(path.name)
+    if marker is not None:
+        marker.with_suffix(".running").touch()
     saved = dict(os.environ)
     os.environ.update(kernel_environment(work / "files"))
     os.environ.pop("MPLBACKEND", None)
@@ -150,6 +157,31 @@ def pytest_runtest_call(item):
         os.environ.clear()
         os.environ.update(saved)
         shutil.rmtree(work, ignore_errors=True)
+        if marker is not None:
+            marker.with_suffix(".running").replace(marker.with_suffix(".done"))
+
+
+def wait_for_notebooks(names, *, timeout=1800.0, poll=1.0):
+    """Wait until nbmake finished the notebooks ``names`` in this parallel session (cached or failed).
+
+    Used by the quick report's build, so that it finds in the cache what nbmake executes in the
+    other worker instead of executing it a second time. Returns at once in a serial session (the
+    notebooks ran first) and after ``timeout`` seconds at the latest (the build then executes what
+    is missing). Returns the names still not finished.
+    """
+    pending = {name for name in names if _notebook_marker(name) is not None}
+    deadline = time.monotonic() + timeout
+    while pending and time.monotonic() < deadline:
+        pending = {name for name in pending if not _notebook_marker(name).with_suffix(".done").exists()}
+        if pending:
+            time.sleep(poll)
+    return sorted(pending)
+
+
+def _notebook_marker(name):
+    """Stem of the plan-directory markers of notebook ``name`` (None outside a parallel session)."""
+    plan_dir = os.environ.get(_PLAN_ENV)
+    return Path(plan_dir) / f"notebook-{name}.marker" if plan_dir else None
 
 
 def _store_execution(path, nb, work, code, captured):
@@ -236,12 +268,7 @@ def _fixture_groups(items):
     # name each component by its widest-scoped fixture key (then alphabetically): the same in every worker
     names = {root: _group_name(min(keys, key=lambda k: (_SHARED_SCOPES.index(k.split("|")[0]), k)))
              for root, keys in members.items()}
-    groups = {nodeid: names[find(keys[0])] for nodeid, keys in keys_of.items()}
-    report = next((groups[item.nodeid] for item in items if item.nodeid in groups
-                   and {"quick_report", "report_under_test"} & set(getattr(item, "fixturenames", ()))), None)
-    if report is not None:  # the notebooks run first in the quick report's unit: the build reuses them
-        groups.update({item.nodeid: report for item in items if _is_notebook(item)})
-    return groups
+    return {nodeid: names[find(keys[0])] for nodeid, keys in keys_of.items()}
 
 
 def _group_name(key):
@@ -251,23 +278,24 @@ def _group_name(key):
 
 
 def _unit_order(items, groups):
-    """Rank of every work unit: known long units first (longest first), then groups by size."""
+    """Rank of every work unit: the notebooks (longest first), then the largest groups, the quick
+    report's unit (after the notebooks, which it takes from the cache: module docstring), the rest."""
     try:
         notebook_seconds = json.loads(_REFERENCE_TIMINGS.read_text(encoding="utf-8"))["quick"]
     except (OSError, ValueError, KeyError):
         notebook_seconds = {}
-    size, first_seen, seconds = {}, {}, {}
+    size, first_seen, seconds, report = {}, {}, {}, set()
     for position, item in enumerate(items):
         unit = groups.get(item.nodeid, item.nodeid)
         size[unit] = size.get(unit, 0) + 1
         first_seen.setdefault(unit, position)
         if {"quick_report", "report_under_test"} & set(getattr(item, "fixturenames", ())):
-            known = sum(notebook_seconds.values()) or float("inf")  # the session's quick build
-        elif item.path.suffix == ".ipynb":
-            known = notebook_seconds.get(item.path.name, 60.0)
-        else:
-            continue
-        seconds[unit] = max(seconds.get(unit, 0.0), known)  # a unit of notebooks and the report: the build's
-    ranked = sorted(size, key=lambda unit: (unit not in seconds, -seconds.get(unit, 0.0),
-                                            -size[unit], first_seen[unit]))
+            report.add(unit)
+        elif _is_notebook(item):
+            seconds[unit] = notebook_seconds.get(item.path.name, 60.0)
+    ranked = sorted(size, key=lambda unit: (unit not in seconds, -seconds.get(unit, 0.0), -size[unit],
+                                            first_seen[unit]))
+    later = [unit for unit in ranked if unit not in report]
+    at = min(len(seconds) + _UNITS_BEFORE_REPORT, len(later))
+    ranked = later[:at] + sorted(report, key=first_seen.get) + later[at:]
     return {unit: rank for rank, unit in enumerate(ranked)}

@@ -64,35 +64,34 @@ def test_stateless_fixtures_link_nothing(request):
     assert any(item.nodeid not in groups for item in items)  # builder tests without other sharing stay single
 
 
-def test_the_long_units_come_first(request):
+def test_the_notebooks_come_first_and_the_quick_report_after_them(request):
     items = request.session.items
     groups = plan._fixture_groups(items)
     order = plan._unit_order(items, groups)
-    notebooks = [order[groups.get(item.nodeid, item.nodeid)] for item in items if item.path.suffix == ".ipynb"]
-    report = [order[groups[item.nodeid]] for item in items
-              if _uses(item, "quick_report", "report_under_test")]
-    if not notebooks and not report:
-        pytest.skip("this session collected neither the notebooks nor the quick report tests")
-    known = sorted(set(notebooks + report))
-    assert known == list(range(len(known)))  # they hold the first ranks
-    if report and notebooks:
-        assert set(notebooks) == set(report) == {0}  # one unit, the longest: the notebooks, then the build
-
-
-def test_the_notebooks_run_first_in_the_quick_report_unit(request):
-    items = request.session.items
-    report = _items_using(request, "quick_report", "report_under_test")
-    notebooks = [item for item in items if item.path.suffix == ".ipynb"]
+    notebooks = sorted(order[groups.get(item.nodeid, item.nodeid)] for item in items if plan._is_notebook(item))
+    report = {order[groups[item.nodeid]] for item in items if _uses(item, "quick_report", "report_under_test")}
     if not notebooks:
         pytest.skip("this session collected no notebook")
-    groups = plan._fixture_groups(items)
-    unit = groups[report[0].nodeid]
-    assert {groups.get(item.nodeid) for item in notebooks} == {unit}
-    order = plan._unit_order(items, groups)
-    ranked = sorted(items, key=lambda item: (order[groups.get(item.nodeid, item.nodeid)], not plan._is_notebook(item)))
-    members = [item for item in ranked if groups.get(item.nodeid) == unit]
-    first = members[:len(notebooks)]
-    assert all(plan._is_notebook(item) for item in first)  # the build then finds every notebook cached
+    assert notebooks == list(range(len(notebooks)))  # each its own unit, holding the first ranks
+    seconds = plan.json.loads(plan._REFERENCE_TIMINGS.read_text(encoding="utf-8"))["quick"]
+    by_rank = [item.path.name for item in sorted((i for i in items if plan._is_notebook(i)),
+                                                 key=lambda i: order[i.nodeid])]
+    assert [seconds.get(n, 60.0) for n in by_rank] == sorted((seconds.get(n, 60.0) for n in by_rank), reverse=True)
+    if report:
+        (rank,) = report                                 # one unit
+        units = len(set(order.values()))
+        assert rank == min(len(notebooks) + plan._UNITS_BEFORE_REPORT, units - 1)
+
+
+def test_the_quick_report_waits_for_the_notebooks_of_a_parallel_session(tmp_path, monkeypatch):
+    monkeypatch.setenv(plan._PLAN_ENV, str(tmp_path))
+    marker = plan._notebook_marker("01_model.ipynb")
+    marker.with_suffix(".running").touch()
+    assert plan.wait_for_notebooks(["01_model.ipynb"], timeout=0.3, poll=0.05) == ["01_model.ipynb"]
+    marker.with_suffix(".running").replace(marker.with_suffix(".done"))
+    assert plan.wait_for_notebooks(["01_model.ipynb"], timeout=5.0, poll=0.05) == []
+    monkeypatch.delenv(plan._PLAN_ENV)
+    assert plan.wait_for_notebooks(["01_model.ipynb"], timeout=5.0) == []   # serial session: nothing to wait for
 
 
 def test_a_missing_plan_fails_loudly(tmp_path, monkeypatch):

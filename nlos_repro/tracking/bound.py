@@ -45,7 +45,7 @@ class BoundRow:
     design : TrackingDesign
     rho : float                 rho* of the design
     running_gain : float        worst-case squared energy gain of the loop that runs along its own run
-    gain_converged : bool       power iteration converged
+    gain_converged : bool       the gain's eigenvalue iteration converged
     design_cpu : float          CPU seconds of the design (solver subprocesses included)
     n_lmis : int                LMI blocks of Step 2
     n_checked : int             blocks of (43) checked after the design (every combination)
@@ -106,7 +106,7 @@ def running_loop_gain(ctrl: TrackingController, cfg, rng: np.random.Generator, *
     ctrl : TrackingController
     cfg : SectionV
     rng : numpy.random.Generator
-        Starting disturbance of the power iteration.
+        Starting disturbance of the Lanczos iteration.
     max_iterations, rtol : int, float
         Of :func:`~nlos_repro.tracking.gain.worst_case_gain` (the gain is a lower bound at every iterate).
 

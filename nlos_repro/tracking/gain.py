@@ -8,7 +8,7 @@ for *every* disturbance sequence. The ratio (61) of one simulated run measures t
 for one random disturbance, which says little about the worst case (and with a non-zero initial
 state it can be negative). This module measures the worst case itself: the largest energy gain
 of the linear time-varying closed loop along a run over all disturbance sequences of the
-horizon, by power iteration on the finite-horizon input-output operator and its adjoint (a
+horizon, by the Lanczos method (or the power iteration) on the finite-horizon input-output operator and its adjoint (a
 backward recursion). It is what rho* bounds, so comparing the two is like with like:
 
 * :func:`loop_along_run` assembles xi(t+1) = A(t) xi(t) + H(t) w(t), z(t) = C_z(t) xi(t) along
@@ -176,14 +176,23 @@ def disturbance_channels(ctrl: TrackingController) -> dict:
 
 
 def worst_case_gain(loop: LoopTrajectory, rng: np.random.Generator, *, channels=None, label="all",
-                    max_iterations=500, rtol=1e-10) -> GainEstimate:
-    """Largest squared energy gain of ``loop`` from xi(0) = 0 over the horizon, by power iteration.
+                    max_iterations=500, rtol=1e-10, method="lanczos") -> GainEstimate:
+    """Largest squared energy gain of ``loop`` from xi(0) = 0 over the horizon.
 
-    Iterates w <- T* T w / ||T* T w|| (T the input-output operator, T* its adjoint), restricted
-    to the entries of w selected by ``channels``. The Rayleigh quotient ||T w||^2 / ||w||^2
-    increases monotonically to the largest eigenvalue of T* T, the squared gain (a lower bound
-    at every iterate, exact at convergence unless the start is orthogonal to the top singular
-    vector -- a random start is not, with probability one).
+    The squared gain is the largest eigenvalue of T* T (T the input-output operator, T* its
+    adjoint, a backward recursion), restricted to the entries of w selected by ``channels``.
+
+    * ``method="lanczos"`` (default): the implicitly restarted Lanczos method (ARPACK through
+      :func:`scipy.sparse.linalg.eigsh`) on T* T, started from a random disturbance. It needs
+      far fewer products with T* T than the power iteration when the two largest singular
+      values are close (measured on the loops of notebook 03 by ``benchmarks/bench_gain.py``).
+    * ``method="power"``: the power iteration w <- T* T w / ||T* T w||; its Rayleigh quotient
+      increases monotonically to the largest eigenvalue.
+
+    Either way the gain returned is ||T w||^2 of the unit disturbance w found, so it is a lower
+    bound on the worst case even when the method stops early (``converged=False``), and exact at
+    convergence unless the start is orthogonal to the top singular vector (a random start is
+    not, with probability one).
 
     Parameters
     ----------
@@ -195,19 +204,25 @@ def worst_case_gain(loop: LoopTrajectory, rng: np.random.Generator, *, channels=
     label : str
         Name of the channel set, kept in the result.
     max_iterations : int
+        Power iteration: products with T* T; Lanczos: ARPACK restarts.
     rtol : float
-        Stop when the gain changes by less than ``rtol`` relative in one iteration.
+        Power iteration: stop when the gain changes by less than ``rtol`` relative in one
+        iteration; Lanczos: ARPACK's relative accuracy of the eigenvalue.
+    method : {"lanczos", "power"}
 
     Returns
     -------
     GainEstimate
-        A gain of exactly 0 means no selected channel reaches the performance output.
+        ``iterations`` counts the products with T* T. A gain of exactly 0 means no selected
+        channel reaches the performance output.
     """
     require_generator(rng)
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError(f"max_iterations: must be a positive integer, got {max_iterations!r}")
     if not (np.isfinite(rtol) and rtol > 0):
         raise ValueError(f"rtol: must be positive, got {rtol!r}")
+    if method not in ("lanczos", "power"):
+        raise ValueError(f"method: expected 'lanczos' or 'power', got {method!r}")
     m = loop.H.shape[2]
     mask = np.ones(m, bool) if channels is None else np.asarray(channels, bool)
     if mask.shape != (m,):
@@ -216,6 +231,8 @@ def worst_case_gain(loop: LoopTrajectory, rng: np.random.Generator, *, channels=
         raise ValueError("channels: selects no disturbance entry")
     w = rng.standard_normal((loop.horizon, m)) * mask
     w /= np.linalg.norm(w)
+    if method == "lanczos":
+        return _lanczos_gain(loop, w, mask, label, int(max_iterations), float(rtol))
     gain, converged, it = 0.0, False, 0
     for it in range(1, int(max_iterations) + 1):
         z = loop.response(w)
@@ -230,3 +247,34 @@ def worst_case_gain(loop: LoopTrajectory, rng: np.random.Generator, *, channels=
         gain = new
     z = loop.response(w)
     return GainEstimate(max(gain, float(np.sum(z * z))), w, it, converged, label)
+
+
+# ----------------------------------------------------------------------------- private
+
+
+def _lanczos_gain(loop: LoopTrajectory, w0, mask, label, max_restarts, rtol) -> GainEstimate:
+    """:func:`worst_case_gain` by ARPACK's Lanczos method on T* T (masked), from the unit start ``w0``."""
+    from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh
+
+    shape = w0.shape
+    count = [0]
+
+    def normal(x):
+        count[0] += 1
+        return (loop.adjoint(loop.response(x.reshape(shape) * mask)) * mask).ravel()
+
+    if not np.any(loop.response(w0)):   # a random start unseen: (with probability one) no channel reaches z
+        return GainEstimate(0.0, w0, 1, True, label)
+    n = w0.size
+    op = LinearOperator((n, n), matvec=normal, dtype=float)
+    try:
+        _, vecs = eigsh(op, k=1, which="LA", v0=w0.ravel(), tol=rtol, maxiter=max_restarts)
+        converged = True
+    except ArpackNoConvergence as exc:
+        vecs, converged = exc.eigenvectors, False
+        if vecs is None or vecs.shape[1] == 0:
+            vecs = w0.reshape(-1, 1)
+    w = vecs[:, 0].reshape(shape) * mask
+    w /= np.linalg.norm(w)
+    z = loop.response(w)
+    return GainEstimate(float(np.sum(z * z)), w, count[0], converged, label)

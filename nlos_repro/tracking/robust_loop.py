@@ -425,7 +425,7 @@ def evaluate_redesign(res: RobustLoopDesign, cfg, rng: np.random.Generator, *, n
         Feasible (``res.controller`` set).
     cfg : SectionV
     rng : numpy.random.Generator
-        Draws the random points and the power iteration's start.
+        Draws the random points and the gain iteration's start.
     n_points : int
         Random points of D(d_min) (:func:`~nlos_repro.tracking.running_loop.running_loop_point_check`).
     cell, min_cell : float

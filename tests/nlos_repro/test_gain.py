@@ -34,7 +34,8 @@ def _dense_operator(loop):
     return np.array(cols).T
 
 
-def test_power_iteration_finds_the_largest_singular_value_of_a_random_time_varying_loop():
+@pytest.mark.parametrize("method", ["lanczos", "power"])
+def test_both_methods_find_the_largest_singular_value_of_a_random_time_varying_loop(method):
     rng = np.random.default_rng(3)
     T, n, m, p = 12, 4, 3, 2
     A = 0.6 * rng.standard_normal((T, n, n)) / np.sqrt(n)
@@ -45,14 +46,29 @@ def test_power_iteration_finds_the_largest_singular_value_of_a_random_time_varyi
     # the adjoint is the transpose of the operator
     y = rng.standard_normal((T, p))
     assert np.allclose(loop.adjoint(y).ravel(), M.T @ y.ravel(), atol=1e-12)
-    est = tr.worst_case_gain(loop, np.random.default_rng(0), max_iterations=5000, rtol=1e-13)
+    est = tr.worst_case_gain(loop, np.random.default_rng(0), max_iterations=5000, rtol=1e-13, method=method)
     assert est.converged
     assert est.gain_sq == pytest.approx(np.linalg.svd(M, compute_uv=False)[0] ** 2, rel=1e-8)
     # restricted to one channel: the columns of that channel only
     mask = np.array([True, False, False])
-    est1 = tr.worst_case_gain(loop, np.random.default_rng(0), channels=mask, max_iterations=5000, rtol=1e-13)
+    est1 = tr.worst_case_gain(loop, np.random.default_rng(0), channels=mask, max_iterations=5000, rtol=1e-13,
+                              method=method)
+    assert not est1.disturbance[:, 1:].any()                      # zero outside the channel
     cols = np.arange(T * m).reshape(T, m)[:, 0]
     assert est1.gain_sq == pytest.approx(np.linalg.svd(M[:, cols], compute_uv=False)[0] ** 2, rel=1e-8)
+
+
+def test_lanczos_agrees_with_the_power_iteration_on_a_loop_along_the_run_in_fewer_products(small_design, run_along):
+    plan, run = run_along
+    loop = tr.loop_along_run(small_design, run.X[0], plan, model="exact")
+    power = tr.worst_case_gain(loop, np.random.default_rng(4), method="power", max_iterations=5000, rtol=1e-12)
+    lanczos = tr.worst_case_gain(loop, np.random.default_rng(4))
+    assert power.converged and lanczos.converged
+    assert lanczos.gain_sq == pytest.approx(power.gain_sq, rel=1e-7)
+    assert lanczos.gain_sq >= power.gain_sq * (1 - 1e-12)       # both are lower bounds; Lanczos gets closer
+    assert lanczos.iterations < power.iterations / 3
+    z = loop.response(lanczos.disturbance)                     # the gain is that of the disturbance returned
+    assert np.linalg.norm(lanczos.disturbance) == pytest.approx(1.0) and float(np.sum(z * z)) == lanczos.gain_sq
 
 
 def test_finite_horizon_gain_of_a_frozen_loop_approaches_its_hinf_norm_from_below(small_design):
@@ -95,6 +111,8 @@ def test_gain_inputs_are_validated(small_design, run_along):
         tr.worst_case_gain(loop, np.random.default_rng(0), channels=np.zeros(loop.H.shape[2], bool))
     with pytest.raises(TypeError, match="rng"):
         tr.worst_case_gain(loop, 0)
+    with pytest.raises(ValueError, match="method"):
+        tr.worst_case_gain(loop, np.random.default_rng(0), method="svd")
     with pytest.raises(ValueError, match="H"):
         tr.LoopTrajectory(loop.A, loop.H[:-1], loop.Cz)
     with pytest.raises(ValueError, match="C"):

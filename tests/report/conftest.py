@@ -38,8 +38,28 @@ def run_builder():
 
 
 @pytest.fixture(scope="session")
-def quick_report(tmp_path_factory):
-    """Output directory of the session's quick report of ``notebooks/`` (cache: ``report/.cache``)."""
+def notebooks_done(request):
+    """``notebooks_done(names=None)``: wait until nbmake finished these notebooks (default: every
+    notebook of the session) in a parallel session (root ``conftest.py``, ``wait_for_notebooks``)."""
+    root = next((plugin for plugin in request.config.pluginmanager.get_plugins()
+                 if getattr(plugin, "__file__", None) == str(ROOT / "conftest.py")), None)
+    session = [item.path.name for item in request.session.items if getattr(item, "nbmake", False)]
+
+    def wait(names=None):
+        names = session if names is None else [name for name in names if name in session]
+        return root.wait_for_notebooks(names) if root is not None else []
+
+    return wait
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory, notebooks_done):
+    """Output directory of the session's quick report of ``notebooks/`` (cache: ``report/.cache``).
+
+    In a parallel session it first waits for the notebooks nbmake still executes in another worker,
+    whose executions the build then takes from the cache.
+    """
+    notebooks_done()
     out = tmp_path_factory.mktemp("quick-report") / "build"
     proc = _run_builder("--output", out, "--cache-dir", CACHE_DIR, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]
