@@ -63,6 +63,7 @@ def quick_report(tmp_path_factory, notebooks_done):
     out = tmp_path_factory.mktemp("quick-report") / "build"
     proc = _run_builder("--output", out, "--cache-dir", CACHE_DIR, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    (out.parent / "builder.stderr").write_text(proc.stderr, encoding="utf-8")  # what it executed, what it took
     return out
 
 

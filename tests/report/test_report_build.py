@@ -17,7 +17,7 @@ from repro_core.paths import ROOT
 
 WRITE_TINY = "from nlos_repro.results import write_results\nwrite_results('tiny', {'x': 1.5}, headline={'x': 1.5})"
 # Cheap real notebooks for the parallel-versus-serial comparison (~15 s together in quick mode).
-REAL = ["01_model.ipynb", "05_anfis_validation.ipynb", "07_schematics.ipynb"]
+REAL = ["01_model.ipynb", "05_anfis_validation.ipynb"]  # the two cheapest: two kernels at once with --jobs 2
 
 
 def _notebook(path: Path, cells, reproduces=()):
@@ -145,6 +145,15 @@ def test_parallel_build_writes_the_same_results_as_serial(tmp_path, run_builder)
         built[jobs] = _results(out)
     assert len(built["1"]) >= len(REAL)
     assert built["1"] == built["2"]
+
+
+def test_the_quick_report_executes_no_notebook_that_nbmake_ran(request, quick_report):
+    # root conftest.py: nbmake's executions are stored as the report cache's entries, and the build waits for them
+    ran = {item.path.name for item in request.session.items if getattr(item, "nbmake", False)}
+    if not ran:
+        pytest.skip("this session collected no notebook")
+    log = (quick_report.parent / "builder.stderr").read_text(encoding="utf-8")
+    assert not {name for name in ran if f"{name}: from the cache" not in log}, log[-2000:]
 
 
 @pytest.mark.slow
