@@ -9,6 +9,10 @@ converged, the products with T* T and the CPU seconds, and the ratios. The power
 the notebook's budget (2000 products, relative change 1e-10).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_gain.py
+
+Measured on 2026-12-20 (2 cores, load 1.4 to 1.6): the power iteration took 743 to 794 products
+and 3.4 to 3.7 CPU s per loop, the Lanczos method 81 to 91 products and 0.38 to 0.43 CPU s (x8.5
+to x9.5 in CPU); the gains agree to 5.5e-9 relative, the Lanczos one higher (both are lower bounds).
 """
 
 from __future__ import annotations
