@@ -624,24 +624,12 @@ def _pair_integral(h, rule):
 
 def _numpy_sum(values):
     """``numpy.sum`` of a short list of floats, in numpy's order (pairwise summation: eight
-    partial sums combined as a tree, for up to 128 values; halves beyond)."""
+    partial sums combined as a tree, for up to 128 values; halves beyond). Up to 128 values the
+    compiled :func:`teleop_sanfis.kernel._numpy_sum` adds them (one home for the order; tested
+    against ``numpy.sum`` for every length)."""
     n = len(values)
-    if n < 8:
-        total = 0.0
-        for v in values:
-            total += v
-        return total
     if n > 128:
         half = n // 2
         half -= half % 8
         return _numpy_sum(values[:half]) + _numpy_sum(values[half:])
-    r = list(values[:8])
-    i = 8
-    while i < n - n % 8:
-        for j in range(8):
-            r[j] += values[i + j]
-        i += 8
-    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-    for v in values[i:]:
-        total += v
-    return total
+    return float(kernel._numpy_sum(np.asarray(values, dtype=float), n))
