@@ -625,11 +625,11 @@ def _pair_integral(h, rule):
 def _numpy_sum(values):
     """``numpy.sum`` of a short list of floats, in numpy's order (pairwise summation: eight
     partial sums combined as a tree, for up to 128 values; halves beyond). Up to 128 values the
-    compiled :func:`teleop_sanfis.kernel._numpy_sum` adds them (one home for the order; tested
+    compiled :func:`teleop_sanfis.kernel.pairwise_sum` adds them (one home for the order; tested
     against ``numpy.sum`` for every length)."""
     n = len(values)
     if n > 128:
         half = n // 2
         half -= half % 8
         return _numpy_sum(values[:half]) + _numpy_sum(values[half:])
-    return float(kernel._numpy_sum(np.asarray(values, dtype=float), n))
+    return float(kernel.pairwise_sum(np.asarray(values, dtype=float), n))

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit, objmode
 
 __all__ = ["PlantArrays", "plant_arrays", "advance_period", "rhs", "derivatives_along", "closed_loop", "warm_up",
-           "LOOP_RULES", "LOOP_KINDS", "MAX_RULES"]
+           "LOOP_RULES", "LOOP_KINDS", "MAX_RULES", "pairwise_sum"]
 
 #: Entries of the state the right-hand side reads (master, wheels, body; see dynamics.STATE_NAMES).
 N_READ = 14
@@ -384,8 +384,20 @@ def _rule_step(code, h, y, count, value, last, before, k):
 
 
 @njit(cache=True)
-def _numpy_sum(values, n):
-    """``controller._numpy_sum`` (numpy's pairwise order) of ``values[:n]``, ``n <= 128``."""
+def pairwise_sum(values, n):
+    """``numpy.sum(values[:n])`` in numpy's order (pairwise: eight partial sums combined as a tree).
+
+    Parameters
+    ----------
+    values : ndarray of float
+    n : int
+        At most 128 (numpy's block; :func:`teleop_sanfis.controller._numpy_sum` splits longer sums).
+
+    Returns
+    -------
+    float
+        The same bit for bit as ``numpy.sum`` (tested for every n up to 128).
+    """
     if n < 8:
         total = 0.0
         for i in range(n):
@@ -530,7 +542,7 @@ def _loop(kind, rule, c, patches, soil, times, values, dt, substeps, ctrl, enc, 
                     total = 1.0
                 for q in range(n_rules):
                     weighted[q] = (strengths[q] / total) * outputs[j, q]
-                y = _first_min(_first_max(_numpy_sum(weighted, n_rules), -limit), limit)
+                y = _first_min(_first_max(pairwise_sum(weighted, n_rules), -limit), limit)
                 if j == 0:
                     dh_r = y
                 else:

@@ -258,7 +258,7 @@ def test_compiled_pairwise_sum_follows_numpy_order():
     rng = np.random.default_rng(14)
     for n in range(1, kernel.MAX_RULES + 1):
         values = rng.uniform(size=n) * 10.0 ** rng.uniform(-3, 3, size=n)
-        assert kernel._numpy_sum(values, n) == np.sum(values), n
+        assert kernel.pairwise_sum(values, n) == np.sum(values), n
 
 
 @pytest.mark.parametrize(("kind", "rule"), [("none", "simpson38"), ("fuzzy (slave inputs)", "simpson13"),
